@@ -2,14 +2,103 @@
 //!
 //! This crate knows nothing of the physics or of the simulator. A controller sees sensor
 //! pressures and time and sets valve commands and the pump, so the same code can run on a
-//! real valve island (it is `no_std` with `alloc`). The simulator (`airloop-engine`) drives it
-//! either at a fixed sample rate or at the exact time a watched [`Condition`] becomes true.
+//! real valve island (it is `no_std` with `alloc`, and [`Controller::update`] does not
+//! allocate). The simulator (`airloop-engine`) drives it either at a fixed sample rate or at
+//! the exact time a watched [`Condition`] becomes true.
 //!
-//! All pressures are absolute, in Pa; all times in s.
+//! All pressures are absolute, in Pa; all times in s. [`gauge_kpa_to_abs_pa`] converts
+//! the gauge kPa of configs and of the paper.
+//!
+//! # Semantics (MODEL.md §8, **INFERRED**)
+//! The paper's controller flow charts are figures that are not in the text of its
+//! Supporting Information, so the rules below are a reading of it, kept configurable
+//! through custom phase lists:
+//! - A mechanism is a cyclic list of [`Phase`]s. A phase is a set of [`Action`]s; an action
+//!   is a chain of [`Step`]s, each "hold valve V open until any of these conditions holds".
+//! - A step whose condition already holds is done at once (its valve is never opened); an
+//!   action is done when its last step is; a phase is done when all its actions are, and the
+//!   next phase starts in the same `update`. At most one full cycle of phase changes happens
+//!   per `update`, so a list whose conditions all hold cannot spin forever.
+//! - A valve is commanded open exactly while a running step of the current phase holds it;
+//!   every other valve is commanded closed.
+//! - A cycle is one pass through all phases; [`Status::cycles`] counts completed cycles
+//!   (it rises by at most 1 per `update`) and [`Status::cycle_start_s`] is when the running
+//!   cycle began, so a recorder polling [`Controller::status`] after each `update` learns
+//!   every cycle boundary without allocation.
+//! - The pump follows a two-point hysteresis on the tank pressure ([`PumpHysteresis`],
+//!   MODEL.md §7; 120 / 125 kPa gauge by default).
+//! - A phase that cannot complete is reported as a [`Stall`] (an EXTENSION; the rule is in
+//!   [`stall`]); the controller then closes all valves, stops the pump and stays stalled.
+//! - Templates for DIDO, IEAR, EEAR and IEAR+EEAR, including EEAR's no-deadlock rule, are in
+//!   [`mechanism`].
+//!
+//! # Example
+//! Two chambers under DIDO, driven by a crude hand-made plant:
+//! ```
+//! use airloop_control::{
+//!     ChamberPorts, Controller, Layout, Mechanism, PhaseController, Thresholds,
+//!     gauge_kpa_to_abs_pa,
+//! };
+//!
+//! // Sensor nodes: 0, 1 chambers, 2 tank. Valves: 0, 1 inlets; 2, 3 outlets.
+//! let layout = Layout {
+//!     chambers: vec![
+//!         ChamberPorts { sensor: 0, inlet: 0, outlet: 2, buffer_outlet: None },
+//!         ChamberPorts { sensor: 1, inlet: 1, outlet: 3, buffer_outlet: None },
+//!     ],
+//!     tank: 2,
+//!     ..Layout::default()
+//! };
+//! let th = Thresholds::from_gauge_kpa(75.0, 10.0, 10.0);
+//! let mut ctl = PhaseController::from_template(Mechanism::Dido, &layout, &th).unwrap();
+//! let mut cmd = ctl.commands();
+//! let atm = gauge_kpa_to_abs_pa(0.0);
+//! let mut p = [atm, atm, gauge_kpa_to_abs_pa(122.0)];
+//! for i in 0..10_000 {
+//!     ctl.update(i as f64 * 1e-3, &p, &mut cmd);
+//!     // Each open valve moves its chamber 100 Pa per ms toward the tank or the atmosphere.
+//!     for c in 0..2 {
+//!         if cmd.valves[c] { p[c] += 100.0 }
+//!         if cmd.valves[2 + c] { p[c] = (p[c] - 100.0).max(atm) }
+//!     }
+//! }
+//! let status = ctl.status();
+//! assert!(status.stall.is_none());
+//! assert!(status.cycles >= 5, "{status:?}");
+//! ```
 #![no_std]
 extern crate alloc;
 
+mod controller;
+pub mod error;
+pub mod mechanism;
+pub mod phase;
+pub mod pump;
+pub mod stall;
+
 use alloc::vec::Vec;
+
+pub use controller::PhaseController;
+pub use error::ControlError;
+pub use mechanism::{ChamberPorts, Layout, Link, Mechanism, Thresholds, UnknownMechanism};
+pub use phase::{Action, Phase, Step};
+pub use pump::PumpHysteresis;
+pub use stall::StallConfig;
+
+/// Atmospheric pressure, Pa (project constant `p_a`, MODEL.md §2).
+pub const P_ATM_PA: f64 = 101_325.0;
+
+/// Gauge kPa (configs, the paper) to absolute Pa.
+#[inline]
+pub fn gauge_kpa_to_abs_pa(gauge_kpa: f64) -> f64 {
+    gauge_kpa * 1e3 + P_ATM_PA
+}
+
+/// Absolute Pa to gauge kPa.
+#[inline]
+pub fn abs_pa_to_gauge_kpa(abs_pa: f64) -> f64 {
+    (abs_pa - P_ATM_PA) * 1e-3
+}
 
 /// A threshold on sensor pressures, true when its [`margin`](Condition::margin) is `>= 0`.
 ///
@@ -36,6 +125,7 @@ impl Condition {
         }
     }
 
+    /// True when the margin is `>= 0`.
     #[inline]
     pub fn holds(&self, p_abs_pa: &[f64]) -> bool {
         self.margin(p_abs_pa) >= 0.0
@@ -60,7 +150,10 @@ pub struct Commands {
 
 impl Commands {
     pub fn new(n_valves: usize) -> Self {
-        Commands { valves: alloc::vec![false; n_valves], pump: false }
+        Commands {
+            valves: alloc::vec![false; n_valves],
+            pump: false,
+        }
     }
 
     /// Number of energized valves (each draws `P_valve`).
@@ -89,6 +182,10 @@ pub struct Status {
     pub phase: usize,
     /// Set once the controller detected that it cannot complete a phase.
     pub stall: Option<Stall>,
+    /// When the running cycle started, s (the first `update` for cycle 0).
+    pub cycle_start_s: f64,
+    /// When the running phase started, s.
+    pub phase_start_s: f64,
 }
 
 /// A real-time controller.
@@ -120,12 +217,22 @@ mod tests {
     #[test]
     fn margin_sign_tells_whether_condition_holds() {
         let p = [150_000.0, 120_000.0];
-        let c = Condition::AtLeast { node: 0, p_pa: 140_000.0 };
+        let c = Condition::AtLeast {
+            node: 0,
+            p_pa: 140_000.0,
+        };
         assert_eq!(c.margin(&p), 10_000.0);
         assert!(c.holds(&p));
-        let c = Condition::AtMost { node: 1, p_pa: 110_000.0 };
+        let c = Condition::AtMost {
+            node: 1,
+            p_pa: 110_000.0,
+        };
         assert!(!c.holds(&p));
-        let c = Condition::DiffAtMost { a: 0, b: 1, dp_pa: 30_000.0 };
+        let c = Condition::DiffAtMost {
+            a: 0,
+            b: 1,
+            dp_pa: 30_000.0,
+        };
         assert!(c.holds(&p));
         assert_eq!(c.margin(&p), 0.0);
     }
