@@ -1,0 +1,276 @@
+//! Performance indicators of main-text Table 1 over a steady window (MODEL.md §9).
+
+use serde::Serialize;
+
+use crate::air::{J_PER_MWH, P_ATM_PA};
+use crate::error::{AnalysisError, Result, RowRef};
+use crate::record::{CycleSource, Record};
+use crate::series;
+use crate::steady::{
+    CycleSummary, CycleWindow, SteadyConfig, SteadyVerdict, TransientReason, assess_steady,
+    cycle_summaries,
+};
+
+/// Where the pump's electric power comes from.
+#[derive(Clone, Copy)]
+pub enum PumpPower<'a> {
+    /// The record's measured `pump_power_w` column (trapezoidal time average).
+    Measured,
+    /// Pump state × a power curve of the absolute tank pressure, `curve(p_tank_abs_pa) -> W`
+    /// (Fig. S2c: the pump draws more at higher outlet pressure). The state is held between
+    /// samples; the curve is evaluated at the samples and taken linear between them.
+    StateTimesCurve(&'a dyn Fn(f64) -> f64),
+}
+
+impl std::fmt::Debug for PumpPower<'_> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            PumpPower::Measured => write!(f, "Measured"),
+            PumpPower::StateTimesCurve(_) => write!(f, "StateTimesCurve(..)"),
+        }
+    }
+}
+
+/// Settings of the indicator computation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct IndicatorConfig {
+    /// Electric power of one energized valve P_valve, W.
+    pub power_per_valve_w: f64,
+    /// Where cycle boundaries come from.
+    pub cycles: CycleSource,
+    /// Steady-state test and window length.
+    pub steady: SteadyConfig,
+    /// Atmospheric pressure for the gauge values reported, Pa.
+    pub atmosphere_pa: f64,
+}
+
+impl IndicatorConfig {
+    /// Defaults for everything except the valve power: automatic cycle source, 20 s window,
+    /// 3 % / 1 kPa tolerances, p_a = 101325 Pa.
+    pub fn new(power_per_valve_w: f64) -> Self {
+        IndicatorConfig {
+            power_per_valve_w,
+            cycles: CycleSource::Auto,
+            steady: SteadyConfig::default(),
+            atmosphere_pa: P_ATM_PA,
+        }
+    }
+}
+
+/// Table 1 indicators over one window of whole cycles.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Indicators {
+    /// The window averaged over.
+    pub window: CycleWindow,
+    /// Actuation frequency f = cycles / window duration, Hz (cycles/s).
+    pub frequency_hz: f64,
+    /// Time-averaged tank pressure, Pa absolute.
+    pub tank_pressure_abs_pa: f64,
+    /// Time-averaged tank pressure, kPa gauge (the paper's reporting unit).
+    pub tank_pressure_gauge_kpa: f64,
+    /// N: time-weighted average number of energized valves (dimensionless).
+    pub energized_valves_mean: f64,
+    /// P_valve used, W per energized valve.
+    pub power_per_valve_w: f64,
+    /// P_valves = N · P_valve, W.
+    pub valve_power_w: f64,
+    /// P_pump: time-averaged pump electric power, W.
+    pub pump_power_w: f64,
+    /// P = P_valves + P_pump, W.
+    pub system_power_w: f64,
+    /// e = P / f, J per cycle.
+    pub energy_j_per_cycle: f64,
+    /// e = P / f, mWh per cycle (1 mWh = 3.6 J).
+    pub energy_mwh_per_cycle: f64,
+    /// Variation of the cycle period over the window, relative (see the steady criterion).
+    pub period_variation_rel: f64,
+    /// Variation of the per-cycle mean tank pressure over the window, Pa.
+    pub tank_pressure_variation_pa: f64,
+}
+
+/// The indicators of a record together with the steady-state verdict.
+///
+/// Transient numbers are still given, but only under a label that says so.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "state", rename_all = "snake_case")]
+pub enum Assessment {
+    /// The trailing window passed the steady-state test.
+    Steady { indicators: Indicators },
+    /// The trailing window did not pass; the numbers describe a transient.
+    Transient {
+        reasons: Vec<TransientReason>,
+        indicators: Indicators,
+    },
+}
+
+impl Assessment {
+    /// True when the window is steady.
+    pub fn is_steady(&self) -> bool {
+        matches!(self, Assessment::Steady { .. })
+    }
+
+    /// The steady indicators, or `None` for a transient.
+    pub fn steady(&self) -> Option<&Indicators> {
+        match self {
+            Assessment::Steady { indicators } => Some(indicators),
+            Assessment::Transient { .. } => None,
+        }
+    }
+
+    /// The indicators whatever the verdict (check [`Assessment::is_steady`] before trusting them).
+    pub fn indicators(&self) -> &Indicators {
+        match self {
+            Assessment::Steady { indicators } | Assessment::Transient { indicators, .. } => {
+                indicators
+            }
+        }
+    }
+
+    /// Why the window is not steady (empty when it is).
+    pub fn reasons(&self) -> &[TransientReason] {
+        match self {
+            Assessment::Steady { .. } => &[],
+            Assessment::Transient { reasons, .. } => reasons,
+        }
+    }
+}
+
+/// Find the cycles, test the trailing window for steady state and compute the Table 1
+/// indicators over it (§9).
+pub fn analyze(
+    record: &Record,
+    config: &IndicatorConfig,
+    pump: PumpPower<'_>,
+) -> Result<Assessment> {
+    let starts = record.cycle_starts(&config.cycles)?;
+    let cycles = checked_cycles(record, &starts, &config.cycles)?;
+    let verdict: SteadyVerdict = assess_steady(&cycles, &config.steady)?;
+    let mut indicators = indicators_over(record, verdict.window, config, pump)?;
+    indicators.period_variation_rel = verdict.period_variation_rel;
+    indicators.tank_pressure_variation_pa = verdict.tank_pressure_variation_pa;
+    Ok(if verdict.is_steady() {
+        Assessment::Steady { indicators }
+    } else {
+        Assessment::Transient {
+            reasons: verdict.reasons,
+            indicators,
+        }
+    })
+}
+
+fn checked_cycles(
+    record: &Record,
+    starts: &[f64],
+    source: &CycleSource,
+) -> Result<Vec<CycleSummary>> {
+    if starts.len() < 2 {
+        return Err(AnalysisError::TooFewCycles {
+            found: starts.len(),
+            needed: 2,
+            source_desc: format!("{source:?}"),
+        });
+    }
+    Ok(cycle_summaries(record, starts))
+}
+
+/// Table 1 indicators over a given window of whole cycles, without a steady-state test (the
+/// variation fields are then 0). Use [`analyze`] unless the window is chosen by hand.
+///
+/// - f = cycles / duration;
+/// - p_tank = (1/Δt)∫p_tank dt (trapezoidal);
+/// - N = (1/Δt) Σ_valves ∫ cmd dt (commands held between samples); P_valves = N·P_valve;
+/// - P_pump = (1/Δt)∫P_pump dt; P = P_valves + P_pump; e = P/f.
+pub fn indicators_over(
+    record: &Record,
+    window: CycleWindow,
+    config: &IndicatorConfig,
+    pump: PumpPower<'_>,
+) -> Result<Indicators> {
+    let p_valve = config.power_per_valve_w;
+    if !(p_valve.is_finite() && p_valve >= 0.0) {
+        return Err(AnalysisError::InvalidParameter {
+            name: "power_per_valve_w",
+            value: p_valve,
+            allowed: "a finite power >= 0 W",
+        });
+    }
+    let t = record.t_s();
+    let (a, b) = (window.start_s, window.end_s);
+    if !(window.cycles >= 1 && a < b && a >= t[0] && b <= t[t.len() - 1]) {
+        return Err(AnalysisError::WindowOutsideSeries {
+            series: "record".to_string(),
+            start_s: a,
+            end_s: b,
+            t_first_s: t[0],
+            t_last_s: t[t.len() - 1],
+        });
+    }
+    let duration_s = b - a;
+    let frequency_hz = window.cycles as f64 / duration_s;
+    let tank_pressure_abs_pa = record.mean_tank_pressure(a, b);
+    let energized_s: f64 = record
+        .valves()
+        .iter()
+        .map(|(_, cmd)| series::integrate_held(t, cmd, a, b))
+        .sum();
+    let energized_valves_mean = energized_s / duration_s;
+    let valve_power_w = energized_valves_mean * p_valve;
+    let pump_power_w = mean_pump_power(record, pump, a, b)?;
+    let system_power_w = valve_power_w + pump_power_w;
+    let energy_j_per_cycle = system_power_w / frequency_hz;
+    Ok(Indicators {
+        window,
+        frequency_hz,
+        tank_pressure_abs_pa,
+        tank_pressure_gauge_kpa: (tank_pressure_abs_pa - config.atmosphere_pa) / 1e3,
+        energized_valves_mean,
+        power_per_valve_w: p_valve,
+        valve_power_w,
+        pump_power_w,
+        system_power_w,
+        energy_j_per_cycle,
+        energy_mwh_per_cycle: energy_j_per_cycle / J_PER_MWH,
+        period_variation_rel: 0.0,
+        tank_pressure_variation_pa: 0.0,
+    })
+}
+
+fn mean_pump_power(record: &Record, pump: PumpPower<'_>, a: f64, b: f64) -> Result<f64> {
+    let t = record.t_s();
+    let energy_j = match pump {
+        PumpPower::Measured => {
+            let w = record
+                .pump_power_w()
+                .ok_or_else(|| AnalysisError::MissingColumn {
+                    column: "pump_power_w".to_string(),
+                    why: "PumpPower::Measured needs the measured pump power; or use \
+                          PumpPower::StateTimesCurve with the pump state"
+                        .to_string(),
+                })?;
+            series::integrate_linear(t, w, a, b)
+        }
+        PumpPower::StateTimesCurve(curve) => {
+            let on = record
+                .pump_on()
+                .ok_or_else(|| AnalysisError::MissingColumn {
+                    column: "pump".to_string(),
+                    why: "PumpPower::StateTimesCurve needs the pump state column".to_string(),
+                })?;
+            let p = record.p_tank_abs_pa();
+            let mut w = Vec::with_capacity(p.len());
+            for (i, &p_i) in p.iter().enumerate() {
+                let watts = curve(p_i);
+                if !(watts.is_finite() && watts >= 0.0) {
+                    return Err(AnalysisError::BadPumpPower {
+                        row: RowRef::Sample(i),
+                        p_tank_abs_pa: p_i,
+                        watts,
+                    });
+                }
+                w.push(watts);
+            }
+            series::integrate_held_times_linear(t, on, &w, a, b)
+        }
+    };
+    Ok(energy_j / (b - a))
+}

@@ -1,0 +1,84 @@
+//! Integration of sampled signals over an arbitrary sub-interval of their time base.
+//!
+//! Two sample models are used, chosen by what the signal is:
+//! - commands and states (bool) are **held** from their sample to the next (zero-order hold),
+//!   as a controller that samples at a fixed rate sets them;
+//! - physical quantities (pressure, power, flow) are **linear** between samples, integrated by the
+//!   trapezoidal rule, which is exact for a piecewise-linear signal.
+
+/// Call `segment(i, lo, hi)` for every interval `[t_i, t_{i+1}]` that overlaps `[a, b]`, with
+/// `[lo, hi]` the overlap, and sum the results. `t` must be strictly increasing with >= 2 samples.
+fn sum_over_segments(
+    t: &[f64],
+    a: f64,
+    b: f64,
+    mut segment: impl FnMut(usize, f64, f64) -> f64,
+) -> f64 {
+    if t.len() < 2 || b <= a {
+        return 0.0;
+    }
+    // First interval whose right end is beyond a.
+    let first = t.partition_point(|&v| v <= a).saturating_sub(1);
+    let mut sum = 0.0;
+    for i in first..t.len() - 1 {
+        if t[i] >= b {
+            break;
+        }
+        let lo = a.max(t[i]);
+        let hi = b.min(t[i + 1]);
+        if hi > lo {
+            sum += segment(i, lo, hi);
+        }
+    }
+    sum
+}
+
+/// Linear interpolation of `y` on interval `i` at time `x`.
+fn lerp_on(t: &[f64], y: &[f64], i: usize, x: f64) -> f64 {
+    let w = (x - t[i]) / (t[i + 1] - t[i]);
+    y[i] + w * (y[i + 1] - y[i])
+}
+
+/// ∫_a^b y dt for `y` linear between samples (trapezoidal rule).
+pub(crate) fn integrate_linear(t: &[f64], y: &[f64], a: f64, b: f64) -> f64 {
+    sum_over_segments(t, a, b, |i, lo, hi| {
+        0.5 * (lerp_on(t, y, i, lo) + lerp_on(t, y, i, hi)) * (hi - lo)
+    })
+}
+
+/// ∫_a^b h dt for a held boolean `h` (true = 1): the time `h` is true within `[a, b]`.
+pub(crate) fn integrate_held(t: &[f64], h: &[bool], a: f64, b: f64) -> f64 {
+    sum_over_segments(t, a, b, |i, lo, hi| if h[i] { hi - lo } else { 0.0 })
+}
+
+/// ∫_a^b h·y dt for a held boolean gate `h` times a linear signal `y`.
+pub(crate) fn integrate_held_times_linear(t: &[f64], h: &[bool], y: &[f64], a: f64, b: f64) -> f64 {
+    sum_over_segments(t, a, b, |i, lo, hi| {
+        if h[i] {
+            0.5 * (lerp_on(t, y, i, lo) + lerp_on(t, y, i, hi)) * (hi - lo)
+        } else {
+            0.0
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trapezoid_is_exact_for_a_ramp_on_a_partial_window() {
+        let t = [0.0, 1.0, 2.0, 3.0];
+        let y = [0.0, 1.0, 2.0, 3.0];
+        // ∫_0.5^2.5 t dt = (2.5² − 0.5²)/2 = 3
+        assert!((integrate_linear(&t, &y, 0.5, 2.5) - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn held_boolean_counts_time_from_its_sample_to_the_next() {
+        let t = [0.0, 1.0, 2.0, 3.0];
+        let h = [true, false, true, false];
+        assert!((integrate_held(&t, &h, 0.0, 3.0) - 2.0).abs() < 1e-12);
+        assert!((integrate_held(&t, &h, 0.5, 2.25) - 0.75).abs() < 1e-12);
+    }
+}
