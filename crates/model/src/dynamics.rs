@@ -10,14 +10,8 @@ use crate::volume::GeometricLimit;
 /// A state the model cannot continue from. Names the node (or actuator) and the time.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ModelError {
-    #[error(
-        "t = {t_s:.6} s: pressure of node \"{node}\" is {p_abs_pa} Pa (absolute): not a finite positive number"
-    )]
-    BadPressure {
-        node: String,
-        t_s: f64,
-        p_abs_pa: f64,
-    },
+    #[error("t = {t_s:.6} s: pressure of node \"{node}\" is {p_abs_pa} Pa (absolute): not a finite positive number")]
+    BadPressure { node: String, t_s: f64, p_abs_pa: f64 },
     #[error(
         "t = {t_s:.6} s: the S11 matrix of actuator \"{actuator}\" is singular at chamber \"{node}\" (pivot {pivot:.3e} m³)"
     )]

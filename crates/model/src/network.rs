@@ -134,16 +134,10 @@ impl Network {
             }
             for &c in &act.chambers {
                 if c >= n {
-                    return bad(
-                        what,
-                        format!("chamber index {c} is not a node (there are {n})"),
-                    );
+                    return bad(what, format!("chamber index {c} is not a node (there are {n})"));
                 }
                 if !matches!(self.nodes[c].kind, NodeKind::Chamber) {
-                    return bad(
-                        what,
-                        format!("node \"{}\" is rigid, not a chamber", self.nodes[c].name),
-                    );
+                    return bad(what, format!("node \"{}\" is rigid, not a chamber", self.nodes[c].name));
                 }
                 if let Some(other) = owner[c].replace(a) {
                     return bad(
@@ -172,10 +166,7 @@ impl Network {
             if !(node.p0_abs_pa.is_finite() && node.p0_abs_pa > 0.0) {
                 return bad(
                     what,
-                    format!(
-                        "initial pressure {} Pa (absolute) must be positive",
-                        node.p0_abs_pa
-                    ),
+                    format!("initial pressure {} Pa (absolute) must be positive", node.p0_abs_pa),
                 );
             }
         }
@@ -188,10 +179,7 @@ impl Network {
             if !port_ok(&pas.from) || !port_ok(&pas.to) {
                 return bad(
                     what,
-                    format!(
-                        "connects a node that does not exist ({:?} → {:?})",
-                        pas.from, pas.to
-                    ),
+                    format!("connects a node that does not exist ({:?} → {:?})", pas.from, pas.to),
                 );
             }
             if pas.from == pas.to {
@@ -202,10 +190,7 @@ impl Network {
             {
                 return bad(
                     what,
-                    format!(
-                        "valve index {v} does not exist (there are {})",
-                        self.valves.len()
-                    ),
+                    format!("valve index {v} does not exist (there are {})", self.valves.len()),
                 );
             }
             if let Err(e) = pas.forward.validate() {
@@ -229,15 +214,10 @@ impl Network {
         for (k, p) in self.pumps.iter().enumerate() {
             let what = format!("pumps[{k}] \"{}\"", p.name);
             if p.outlet >= n || !port_ok(&p.inlet) || p.inlet == Port::Node(p.outlet) {
-                return bad(
-                    what,
-                    "inlet and outlet must be distinct existing ports".into(),
-                );
+                return bad(what, "inlet and outlet must be distinct existing ports".into());
             }
             p.flow.validate("flow").or_else(|e| bad(what.clone(), e))?;
-            p.power
-                .validate("power")
-                .or_else(|e| bad(what.clone(), e))?;
+            p.power.validate("power").or_else(|e| bad(what.clone(), e))?;
         }
         Ok(())
     }

@@ -21,19 +21,11 @@ impl Curve {
     #[inline]
     pub fn eval(&self, rise_pa: f64) -> f64 {
         match self {
-            Curve::Linear {
-                at_zero,
-                zero_at_pa,
-            } => at_zero * (1.0 - rise_pa / zero_at_pa).max(0.0),
-            Curve::Polynomial { coefficients } => coefficients
-                .iter()
-                .rev()
-                .fold(0.0, |acc, c| acc * rise_pa + c)
-                .max(0.0),
-            Curve::Table {
-                rise_pa: x,
-                values: y,
-            } => {
+            Curve::Linear { at_zero, zero_at_pa } => at_zero * (1.0 - rise_pa / zero_at_pa).max(0.0),
+            Curve::Polynomial { coefficients } => {
+                coefficients.iter().rev().fold(0.0, |acc, c| acc * rise_pa + c).max(0.0)
+            }
+            Curve::Table { rise_pa: x, values: y } => {
                 let n = x.len();
                 if rise_pa <= x[0] {
                     return y[0];
@@ -50,26 +42,19 @@ impl Curve {
 
     pub fn validate(&self, what: &str) -> Result<(), String> {
         match self {
-            Curve::Linear {
-                at_zero,
-                zero_at_pa,
-            } => {
+            Curve::Linear { at_zero, zero_at_pa } => {
                 if !(at_zero.is_finite() && *at_zero >= 0.0) {
                     return Err(format!(
                         "{what}: value at zero pressure {at_zero} must be finite and ≥ 0"
                     ));
                 }
                 if !(zero_at_pa.is_finite() && *zero_at_pa > 0.0) {
-                    return Err(format!(
-                        "{what}: zero_at = {zero_at_pa} Pa must be positive"
-                    ));
+                    return Err(format!("{what}: zero_at = {zero_at_pa} Pa must be positive"));
                 }
             }
             Curve::Polynomial { coefficients } => {
                 if coefficients.is_empty() || coefficients.iter().any(|c| !c.is_finite()) {
-                    return Err(format!(
-                        "{what}: polynomial needs at least one finite coefficient"
-                    ));
+                    return Err(format!("{what}: polynomial needs at least one finite coefficient"));
                 }
             }
             Curve::Table { rise_pa, values } => {
@@ -183,9 +168,7 @@ mod tests {
             inlet: Port::Atmosphere,
             ..p.clone()
         };
-        assert!(
-            p.mass_flow(atm + 20e3, atm + 120e3, atm) > from_atm.mass_flow(atm, atm + 120e3, atm)
-        );
+        assert!(p.mass_flow(atm + 20e3, atm + 120e3, atm) > from_atm.mass_flow(atm, atm + 120e3, atm));
     }
 
     #[test]

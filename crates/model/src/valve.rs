@@ -16,10 +16,7 @@ impl ValveTiming {
     pub fn validate(&self) -> Result<(), String> {
         match *self {
             ValveTiming::Ideal => Ok(()),
-            ValveTiming::Linear {
-                tau_on_s,
-                tau_off_s,
-            } => {
+            ValveTiming::Linear { tau_on_s, tau_off_s } => {
                 for (name, v) in [("tau_on", tau_on_s), ("tau_off", tau_off_s)] {
                     if !(v.is_finite() && v > 0.0) {
                         return Err(format!(
@@ -71,10 +68,7 @@ impl ValveState {
     pub fn open_degree(&self, timing: &ValveTiming, t_s: f64) -> OpenDegree {
         match *timing {
             ValveTiming::Ideal => f64::from(u8::from(self.command)),
-            ValveTiming::Linear {
-                tau_on_s,
-                tau_off_s,
-            } => {
+            ValveTiming::Linear { tau_on_s, tau_off_s } => {
                 let hold = self.hold_s(tau_on_s, tau_off_s);
                 let dt = t_s - self.t_c_s;
                 if dt < hold {
@@ -105,11 +99,7 @@ impl ValveState {
     /// The next time after `t_s` at which Γ(t) has a kink (starts to move, or reaches 0 or 1),
     /// so that an integrator can stop on it. `None` when Γ stays constant from now on.
     pub fn next_kink(&self, timing: &ValveTiming, t_s: f64) -> Option<f64> {
-        let ValveTiming::Linear {
-            tau_on_s,
-            tau_off_s,
-        } = *timing
-        else {
+        let ValveTiming::Linear { tau_on_s, tau_off_s } = *timing else {
             return None;
         };
         let start = self.t_c_s + self.hold_s(tau_on_s, tau_off_s);
@@ -176,10 +166,7 @@ mod tests {
             assert!((v.open_degree(&timing, dt + 0.5 * (hold_end - dt)) - gc).abs() < 1e-12);
             if gc > 0.0 {
                 let mid = hold_end + 0.5 * gc * tau_off;
-                assert!(
-                    (v.open_degree(&timing, mid) - 0.5 * gc).abs() < 1e-12,
-                    "Δt = {dt}"
-                );
+                assert!((v.open_degree(&timing, mid) - 0.5 * gc).abs() < 1e-12, "Δt = {dt}");
             }
             assert_eq!(v.open_degree(&timing, closed + 1e-9), 0.0);
             // The integrator is told both kinks.

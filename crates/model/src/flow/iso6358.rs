@@ -48,11 +48,7 @@ impl Iso6358 {
     fn subsonic_factor(&self, r: f64) -> f64 {
         let x = (r - self.b) / (1.0 - self.b);
         let base = 1.0 - x * x;
-        if self.m == 0.5 {
-            base.sqrt()
-        } else {
-            base.powf(self.m)
-        }
+        if self.m == 0.5 { base.sqrt() } else { base.powf(self.m) }
     }
 
     /// Mass flow from `p_high` to `p_low` (absolute Pa), kg/s.
@@ -74,10 +70,7 @@ impl Iso6358 {
 
     pub fn validate(&self) -> Result<(), String> {
         if !(self.c_m3_per_s_pa.is_finite() && self.c_m3_per_s_pa > 0.0) {
-            return Err(format!(
-                "C = {} m³/(s·Pa) must be positive",
-                self.c_m3_per_s_pa
-            ));
+            return Err(format!("C = {} m³/(s·Pa) must be positive", self.c_m3_per_s_pa));
         }
         if !(0.0..1.0).contains(&self.b) {
             return Err(format!("b = {} must lie in [0, 1)", self.b));
@@ -86,10 +79,7 @@ impl Iso6358 {
             return Err(format!("m = {} must be positive", self.m));
         }
         if !(self.r_lam > self.b && self.r_lam < 1.0) {
-            return Err(format!(
-                "r_lam = {} must lie in (b, 1) = ({}, 1)",
-                self.r_lam, self.b
-            ));
+            return Err(format!("r_lam = {} must lie in (b, 1) = ({}, 1)", self.r_lam, self.b));
         }
         Ok(())
     }
@@ -128,12 +118,7 @@ mod tests {
 
     #[test]
     fn invalid_critical_ratio_is_rejected() {
-        assert!(
-            Iso6358::new(1e-9, 1.2)
-                .validate()
-                .unwrap_err()
-                .contains("b = 1.2")
-        );
+        assert!(Iso6358::new(1e-9, 1.2).validate().unwrap_err().contains("b = 1.2"));
         assert!(
             Iso6358 {
                 r_lam: 0.2,

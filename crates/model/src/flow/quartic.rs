@@ -73,12 +73,7 @@ impl Quartic {
     }
 
     pub fn validate(&self) -> Result<(), String> {
-        if let Some((i, a)) = self
-            .coefficients
-            .iter()
-            .enumerate()
-            .find(|(_, a)| !a.is_finite())
-        {
+        if let Some((i, a)) = self.coefficients.iter().enumerate().find(|(_, a)| !a.is_finite()) {
             return Err(format!("coefficient {i} = {a} must be finite"));
         }
         for (name, r) in [
@@ -86,10 +81,7 @@ impl Quartic {
             ("p_low_range", self.p_low_range_pa),
         ] {
             if !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1]) {
-                return Err(format!(
-                    "{name} = [{}, {}] Pa must be an increasing pair",
-                    r[0], r[1]
-                ));
+                return Err(format!("{name} = [{}, {}] Pa must be an increasing pair", r[0], r[1]));
             }
         }
         Ok(())

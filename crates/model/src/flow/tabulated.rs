@@ -53,18 +53,12 @@ impl TabulatedPsi {
                 return Err(format!("{name} grid needs at least 2 pressures"));
             }
             if let Some(w) = g.windows(2).find(|w| !(w[1] > w[0])) {
-                return Err(format!(
-                    "{name} grid must increase strictly ({} then {})",
-                    w[0], w[1]
-                ));
+                return Err(format!("{name} grid must increase strictly ({} then {})", w[0], w[1]));
             }
         }
         let need = self.p_high_pa.len() * self.p_low_pa.len();
         if self.q_kg_s.len() != need {
-            return Err(format!(
-                "q has {} values; the grid needs {need}",
-                self.q_kg_s.len()
-            ));
+            return Err(format!("q has {} values; the grid needs {need}", self.q_kg_s.len()));
         }
         if let Some(q) = self.q_kg_s.iter().find(|q| !q.is_finite()) {
             return Err(format!("q value {q} must be finite"));

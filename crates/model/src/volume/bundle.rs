@@ -72,12 +72,7 @@ impl Bundle {
         (a, b)
     }
 
-    pub fn evaluate(
-        &self,
-        p: &[f64],
-        v: &mut [f64],
-        jac: &mut [f64],
-    ) -> Result<(), GeometricLimit> {
+    pub fn evaluate(&self, p: &[f64], v: &mut [f64], jac: &mut [f64]) -> Result<(), GeometricLimit> {
         // Gauge pressures enter only through differences (Σ_j cos(α_i − α_j) = 0), so the
         // atmosphere can be taken as any reference: use p as is.
         let bend = self.bending(p, 0.0);
@@ -256,10 +251,7 @@ mod tests {
             let p: Vec<f64> = (0..n).map(|i| 101_325.0 + 13e3 * i as f64).collect();
             m.evaluate(&p, &mut v, &mut j).unwrap();
             let total: f64 = v.iter().sum();
-            assert!(
-                (total - n as f64 * m.rest_volume_m3()).abs() < 1e-15,
-                "n = {n}"
-            );
+            assert!((total - n as f64 * m.rest_volume_m3()).abs() < 1e-15, "n = {n}");
         }
     }
 

@@ -36,12 +36,7 @@ impl DoubleBellows {
     }
 
     /// S27, S28: `V1,2 = π r² L ± c2 (p1 − p2)`, valid for either sign of `p1 − p2`.
-    pub fn evaluate(
-        &self,
-        p: &[f64],
-        v: &mut [f64],
-        jac: &mut [f64],
-    ) -> Result<(), GeometricLimit> {
+    pub fn evaluate(&self, p: &[f64], v: &mut [f64], jac: &mut [f64]) -> Result<(), GeometricLimit> {
         let dp = p[0] - p[1];
         let theta = self.bending_angle(dp);
         // The inner tube's radius of curvature R − s = L/θ − s must stay positive.
@@ -86,12 +81,7 @@ mod tests {
         let m = paper_like();
         let mut v = [0.0; 2];
         let mut j = [0.0; 4];
-        for (p1, p2) in [
-            (101e3, 101e3),
-            (180e3, 110e3),
-            (105e3, 190e3),
-            (250e3, 101e3),
-        ] {
+        for (p1, p2) in [(101e3, 101e3), (180e3, 110e3), (105e3, 190e3), (250e3, 101e3)] {
             m.evaluate(&[p1, p2], &mut v, &mut j).unwrap();
             assert!((v[0] + v[1] - 2.0 * m.rest_volume_m3()).abs() < 1e-18);
             // The Jacobian's rows sum to zero: the total volume does not depend on any pressure.
@@ -107,8 +97,7 @@ mod tests {
         let mut v = [0.0; 2];
         let mut j = [0.0; 4];
         let dp = 60e3;
-        m.evaluate(&[101_325.0 + dp, 101_325.0], &mut v, &mut j)
-            .unwrap();
+        m.evaluate(&[101_325.0 + dp, 101_325.0], &mut v, &mut j).unwrap();
         let theta = m.bending_angle(dp);
         let expect = std::f64::consts::PI * m.r_m * m.r_m * m.s_m * theta;
         assert!(((v[0] - m.rest_volume_m3()) - expect).abs() < 1e-15);

@@ -21,13 +21,7 @@ impl LinearCompliance {
         }
     }
 
-    pub fn evaluate(
-        &self,
-        p: &[f64],
-        p_atm: f64,
-        v: &mut [f64],
-        jac: &mut [f64],
-    ) -> Result<(), GeometricLimit> {
+    pub fn evaluate(&self, p: &[f64], p_atm: f64, v: &mut [f64], jac: &mut [f64]) -> Result<(), GeometricLimit> {
         let k = self.v0_m3.len();
         jac.copy_from_slice(&self.compliance_m3_per_pa);
         for i in 0..k {

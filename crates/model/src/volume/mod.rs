@@ -41,11 +41,7 @@ pub enum GeometricLimit {
     )]
     BendingBeyondGeometry { theta_rad: f64, limit_rad: f64 },
     #[error("pressure {p_abs_pa:.0} Pa is outside the volume table [{min_pa:.0}, {max_pa:.0}] Pa")]
-    OutsideTable {
-        p_abs_pa: f64,
-        min_pa: f64,
-        max_pa: f64,
-    },
+    OutsideTable { p_abs_pa: f64, min_pa: f64, max_pa: f64 },
 }
 
 /// Bending of an actuator: angle θ (rad) and, for bundles, direction φ (rad).

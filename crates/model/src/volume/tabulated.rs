@@ -54,11 +54,7 @@ impl Tabulated {
     pub fn validate(&self) -> Result<(), String> {
         let (p, v) = (&self.p_abs_pa, &self.v_m3);
         if p.len() != v.len() {
-            return Err(format!(
-                "the table has {} pressures but {} volumes",
-                p.len(),
-                v.len()
-            ));
+            return Err(format!("the table has {} pressures but {} volumes", p.len(), v.len()));
         }
         if p.len() < 2 {
             return Err("a volume table needs at least 2 points".into());
@@ -121,9 +117,7 @@ impl Tabulated {
 
 fn fritsch_carlson(x: &[f64], y: &[f64]) -> Vec<f64> {
     let n = x.len();
-    let d: Vec<f64> = (0..n - 1)
-        .map(|i| (y[i + 1] - y[i]) / (x[i + 1] - x[i]))
-        .collect();
+    let d: Vec<f64> = (0..n - 1).map(|i| (y[i + 1] - y[i]) / (x[i + 1] - x[i])).collect();
     let mut m = vec![0.0; n];
     m[0] = d[0];
     m[n - 1] = d[n - 2];
@@ -170,14 +164,10 @@ mod tests {
         for k in 0..=1000 {
             let pk = 100e3 + 100.0 * k as f64;
             t.evaluate(pk, &mut v, &mut j).unwrap();
-            assert!(
-                v[0] >= last - 1e-18 && j[0] >= -1e-18,
-                "not monotone at {pk}"
-            );
+            assert!(v[0] >= last - 1e-18 && j[0] >= -1e-18, "not monotone at {pk}");
             // The slope is the derivative of the value.
             let mut v2 = [0.0];
-            t.evaluate((pk + 1.0).min(200e3), &mut v2, &mut [0.0])
-                .unwrap();
+            t.evaluate((pk + 1.0).min(200e3), &mut v2, &mut [0.0]).unwrap();
             if pk + 1.0 <= 200e3 {
                 assert!(((v2[0] - v[0]) - j[0]).abs() < 1e-3 * j[0].abs() + 1e-16);
             }
