@@ -49,11 +49,7 @@ impl PhaseController {
     /// The `mechanism` template on `layout`, with the paper's pump hysteresis (120 / 125 kPa
     /// gauge) on `layout.tank` and the default [`StallConfig`]. Node and valve counts are
     /// taken from the layout ([`Layout::n_nodes`], [`Layout::n_valves`]).
-    pub fn from_template(
-        mechanism: Mechanism,
-        layout: &Layout,
-        thresholds: &Thresholds,
-    ) -> Result<Self, ControlError> {
+    pub fn from_template(mechanism: Mechanism, layout: &Layout, thresholds: &Thresholds) -> Result<Self, ControlError> {
         let phases = mechanism.phases(layout, thresholds)?;
         let c = Self::new(phases, layout.n_nodes(), layout.n_valves())?;
         c.with_pump(Some(PumpHysteresis::paper_default(layout.tank)))
@@ -61,11 +57,7 @@ impl PhaseController {
 
     /// Replaces the pump control (`None`: the pump is always commanded off).
     pub fn with_pump(mut self, pump: Option<PumpHysteresis>) -> Result<Self, ControlError> {
-        if let Some(node) = pump
-            .as_ref()
-            .map(PumpHysteresis::tank)
-            .filter(|&n| n >= self.n_nodes)
-        {
+        if let Some(node) = pump.as_ref().map(PumpHysteresis::tank).filter(|&n| n >= self.n_nodes) {
             return Err(ControlError::TankNodeOutOfRange {
                 node,
                 n_nodes: self.n_nodes,
@@ -164,7 +156,9 @@ impl Controller for PhaseController {
             Some(p) => p.update(p_abs_pa),
             None => false,
         };
-        for (_, step) in self.machine.running() {
+        // A step can still hold here only if the one-cycle guard stopped `advance`; it is
+        // done in spirit, so its valve stays closed.
+        for (_, step) in self.machine.running().filter(|(_, s)| !s.is_met(p_abs_pa)) {
             if let Some(v) = cmd.valves.get_mut(step.valve) {
                 *v = true;
             }
@@ -172,12 +166,14 @@ impl Controller for PhaseController {
     }
 
     /// The conditions of the running steps of the current phase, then the pump's next
-    /// switching condition. Nothing once stalled.
+    /// switching condition. Nothing once stalled. After a whole cycle completed within one
+    /// `update` (a degenerate list whose conditions all hold) the phase conditions are left
+    /// out, as they may already hold: event mode then stops cycling rather than spin.
     fn watch(&self, out: &mut Vec<Condition>) {
         if self.stall.is_some() {
             return;
         }
-        for (_, step) in self.machine.running() {
+        for (_, step) in self.machine.running().filter(|_| !self.machine.guarded) {
             out.extend_from_slice(&step.until);
         }
         if let Some(p) = &self.pump {
@@ -198,20 +194,16 @@ impl Controller for PhaseController {
     /// The next stall check: the earliest end of a running step's progress window, or the
     /// phase timeout. `None` before the first update, once stalled, or with the rule off.
     fn next_deadline(&self, t_s: f64) -> Option<f64> {
-        if !self.started || self.stall.is_some() {
+        if !self.started || self.stall.is_some() || self.machine.guarded {
             return None;
         }
         let m = &self.machine;
-        let windows = m
-            .running()
-            .map(|(a, _)| m.checkpoint[a].t_s + self.stall_cfg.window_s);
+        let windows = m.running().map(|(a, _)| m.checkpoint[a].t_s + self.stall_cfg.window_s);
         let timeout = m.phase_start_s + self.stall_cfg.phase_timeout_s;
         let has_running = m.running().next().is_some();
         windows
             .chain(has_running.then_some(timeout))
             .filter(|d| d.is_finite() && *d > t_s)
-            .fold(None, |acc: Option<f64>, d| {
-                Some(acc.map_or(d, |a| a.min(d)))
-            })
+            .fold(None, |acc: Option<f64>, d| Some(acc.map_or(d, |a| a.min(d))))
     }
 }

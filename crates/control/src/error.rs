@@ -9,11 +9,7 @@ pub enum ControlError {
     /// The phase list is empty: a cycle needs at least one phase.
     NoPhases,
     /// A step has no condition, so it could never end.
-    EmptyStep {
-        phase: usize,
-        action: usize,
-        step: usize,
-    },
+    EmptyStep { phase: usize, action: usize, step: usize },
     /// A step holds a valve the controller does not command.
     ValveOutOfRange {
         phase: usize,
@@ -46,10 +42,7 @@ pub enum ControlError {
     /// `p_low >= p_high`: a chamber could never be both filled and vented.
     ThresholdOrder { p_low_pa: f64, p_high_pa: f64 },
     /// Pump hysteresis with `p_on_below >= p_off_above`.
-    PumpThresholdOrder {
-        p_on_below_pa: f64,
-        p_off_above_pa: f64,
-    },
+    PumpThresholdOrder { p_on_below_pa: f64, p_off_above_pa: f64 },
     /// The pump's tank sensor node does not exist.
     TankNodeOutOfRange { node: usize, n_nodes: usize },
     /// The templates alternate groups, so they need at least two.
@@ -69,11 +62,7 @@ pub enum ControlError {
         second_group: usize,
     },
     /// IEAR pairs chambers of consecutive groups by position, so group sizes must match.
-    GroupSizeMismatch {
-        group: usize,
-        len: usize,
-        expected: usize,
-    },
+    GroupSizeMismatch { group: usize, len: usize, expected: usize },
     /// IEAR needs a link valve from one chamber to the other.
     MissingLink { from: usize, to: usize },
     /// EEAR needs a buffer node.
@@ -86,15 +75,8 @@ impl fmt::Display for ControlError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         use ControlError::*;
         match *self {
-            NoPhases => write!(
-                f,
-                "the phase list is empty; a cycle needs at least one phase"
-            ),
-            EmptyStep {
-                phase,
-                action,
-                step,
-            } => write!(
+            NoPhases => write!(f, "the phase list is empty; a cycle needs at least one phase"),
+            EmptyStep { phase, action, step } => write!(
                 f,
                 "phase {phase}, action {action}, step {step} has no condition; \
                  a step needs at least one condition to end"
@@ -131,17 +113,10 @@ impl fmt::Display for ControlError {
                 "phase {phase}, action {action}, step {step}: threshold {value} Pa is not a \
                  finite number"
             ),
-            BadParameter {
-                field,
-                value,
-                allowed,
-            } => {
+            BadParameter { field, value, allowed } => {
                 write!(f, "{field} = {value} is not allowed; it must be {allowed}")
             }
-            ThresholdOrder {
-                p_low_pa,
-                p_high_pa,
-            } => write!(
+            ThresholdOrder { p_low_pa, p_high_pa } => write!(
                 f,
                 "p_low = {p_low_pa} Pa must be below p_high = {p_high_pa} Pa (absolute)"
             ),
@@ -180,11 +155,7 @@ impl fmt::Display for ControlError {
                 "chamber {chamber} is in groups {first_group} and {second_group}; \
                  a chamber may be in one group only"
             ),
-            GroupSizeMismatch {
-                group,
-                len,
-                expected,
-            } => write!(
+            GroupSizeMismatch { group, len, expected } => write!(
                 f,
                 "chamber group {group} has {len} chambers but group 0 has {expected}; IEAR pairs \
                  chambers of consecutive groups by position, so all groups need the same size"

@@ -98,11 +98,7 @@ impl Phase {
 }
 
 /// Checks every index and threshold of a phase list against the plant's sizes.
-pub(crate) fn validate(
-    phases: &[Phase],
-    n_nodes: usize,
-    n_valves: usize,
-) -> Result<(), ControlError> {
+pub(crate) fn validate(phases: &[Phase], n_nodes: usize, n_valves: usize) -> Result<(), ControlError> {
     if phases.is_empty() {
         return Err(ControlError::NoPhases);
     }
@@ -110,11 +106,7 @@ pub(crate) fn validate(
         for (action, act) in ph.actions.iter().enumerate() {
             for (step, st) in act.steps.iter().enumerate() {
                 if st.until.is_empty() {
-                    return Err(ControlError::EmptyStep {
-                        phase,
-                        action,
-                        step,
-                    });
+                    return Err(ControlError::EmptyStep { phase, action, step });
                 }
                 if st.valve >= n_valves {
                     return Err(ControlError::ValveOutOfRange {
@@ -177,6 +169,9 @@ pub(crate) struct PhaseMachine {
     pub cycles: u64,
     pub cycle_start_s: f64,
     pub phase_start_s: f64,
+    /// The last `advance` stopped at the one-cycle guard: the current phase's steps were
+    /// not evaluated and may already hold.
+    pub guarded: bool,
 }
 
 impl PhaseMachine {
@@ -190,6 +185,7 @@ impl PhaseMachine {
             cycles: 0,
             cycle_start_s: 0.0,
             phase_start_s: 0.0,
+            guarded: false,
         }
     }
 
@@ -221,13 +217,12 @@ impl PhaseMachine {
     pub fn advance(&mut self, t_s: f64, p_abs_pa: &[f64]) {
         let n_phases = self.phases.len();
         let mut completed = 0;
+        self.guarded = false;
         loop {
             let mut all_done = true;
             for (a, action) in self.phases[self.phase].actions.iter().enumerate() {
                 let start = self.cursor[a];
-                while self.cursor[a] < action.steps.len()
-                    && action.steps[self.cursor[a]].is_met(p_abs_pa)
-                {
+                while self.cursor[a] < action.steps.len() && action.steps[self.cursor[a]].is_met(p_abs_pa) {
                     self.cursor[a] += 1;
                 }
                 if let Some(step) = action.steps.get(self.cursor[a]) {
@@ -251,6 +246,7 @@ impl PhaseMachine {
             }
             self.enter(next, t_s, p_abs_pa);
             if completed >= n_phases {
+                self.guarded = true;
                 return;
             }
         }

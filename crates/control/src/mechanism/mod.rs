@@ -112,9 +112,7 @@ impl Layout {
     fn checked_groups(&self) -> Result<Vec<Vec<usize>>, ControlError> {
         let groups = self.resolved_groups();
         if groups.len() < 2 {
-            return Err(ControlError::TooFewGroups {
-                groups: groups.len(),
-            });
+            return Err(ControlError::TooFewGroups { groups: groups.len() });
         }
         let n_chambers = self.chambers.len();
         let mut owner: Vec<Option<usize>> = alloc::vec![None; n_chambers];
@@ -203,12 +201,7 @@ pub enum Mechanism {
 }
 
 impl Mechanism {
-    pub const ALL: [Mechanism; 4] = [
-        Mechanism::Dido,
-        Mechanism::Iear,
-        Mechanism::Eear,
-        Mechanism::IearEear,
-    ];
+    pub const ALL: [Mechanism; 4] = [Mechanism::Dido, Mechanism::Iear, Mechanism::Eear, Mechanism::IearEear];
 
     /// `"dido"`, `"iear"`, `"eear"`, `"iear+eear"`.
     pub fn as_str(&self) -> &'static str {
