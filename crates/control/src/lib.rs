@@ -80,7 +80,7 @@ use alloc::vec::Vec;
 
 pub use controller::PhaseController;
 pub use error::ControlError;
-pub use mechanism::{ChamberPorts, Layout, Link, Mechanism, Thresholds, UnknownMechanism};
+pub use mechanism::{ChamberPorts, DEFAULT_BUFFER_STALL_PA, Layout, Link, Mechanism, Thresholds, UnknownMechanism};
 pub use phase::{Action, Phase, Step};
 pub use pump::PumpHysteresis;
 pub use stall::StallConfig;
