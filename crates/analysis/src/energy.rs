@@ -114,11 +114,7 @@ fn check_series(name: &str, field: &str, y: &[f64], n: usize, positive: bool) ->
 
 /// Integrate the exergy flows of every passage over `window` (trapezoidal rule on the sampled
 /// exergy rates) and divide by the window's cycles. A pure function of its inputs.
-pub fn energy_account(
-    passages: &[PassageFlow<'_>],
-    window: &CycleWindow,
-    air: &Air,
-) -> Result<EnergyAccount> {
+pub fn energy_account(passages: &[PassageFlow<'_>], window: &CycleWindow, air: &Air) -> Result<EnergyAccount> {
     if window.cycles == 0 || window.end_s <= window.start_s {
         return Err(AnalysisError::InvalidParameter {
             name: "window.cycles",
@@ -143,22 +139,13 @@ pub fn energy_account(
     for p in passages {
         let n = p.t_s.len();
         if n < 2 {
-            return Err(AnalysisError::TooFewSamples {
-                found: n,
-                needed: 2,
-            });
+            return Err(AnalysisError::TooFewSamples { found: n, needed: 2 });
         }
         check_series(p.name, "t_s", p.t_s, n, false)?;
         check_time(p.t_s, GapRule::None)?;
         check_series(p.name, "mass_flow_kg_s", p.mass_flow_kg_s, n, false)?;
         check_series(p.name, "p_upstream_abs_pa", p.p_upstream_abs_pa, n, true)?;
-        check_series(
-            p.name,
-            "p_downstream_abs_pa",
-            p.p_downstream_abs_pa,
-            n,
-            true,
-        )?;
+        check_series(p.name, "p_downstream_abs_pa", p.p_downstream_abs_pa, n, true)?;
         if window.start_s < p.t_s[0] || window.end_s > p.t_s[n - 1] {
             return Err(AnalysisError::WindowOutsideSeries {
                 series: p.name.to_string(),
@@ -175,8 +162,7 @@ pub fn energy_account(
                 .map(|(&m, &pr)| m * rt * (pr / air.atmosphere_pa).ln())
                 .collect()
         };
-        let integrate =
-            |y: &[f64]| series::integrate_linear(p.t_s, y, window.start_s, window.end_s) / cycles;
+        let integrate = |y: &[f64]| series::integrate_linear(p.t_s, y, window.start_s, window.end_s) / cycles;
         let up = integrate(&rate(p.p_upstream_abs_pa));
         let down = integrate(&rate(p.p_downstream_abs_pa));
         let mass = integrate(p.mass_flow_kg_s);
@@ -204,7 +190,6 @@ pub fn energy_account(
             throttling_loss_j_per_cycle: up - down,
         });
     }
-    account.exhaust_lost_j_per_cycle =
-        account.exhaust_j_per_cycle - account.exhaust_retained_j_per_cycle;
+    account.exhaust_lost_j_per_cycle = account.exhaust_j_per_cycle - account.exhaust_retained_j_per_cycle;
     Ok(account)
 }

@@ -29,14 +29,8 @@ impl fmt::Display for RowRef {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum AnalysisError {
     /// A sample is NaN or infinite.
-    #[error(
-        "column '{column}', {row}: value {value} is not a finite number; every sample must be finite"
-    )]
-    NotFinite {
-        column: String,
-        row: RowRef,
-        value: f64,
-    },
+    #[error("column '{column}', {row}: value {value} is not a finite number; every sample must be finite")]
+    NotFinite { column: String, row: RowRef, value: f64 },
     /// Two samples carry the same time.
     #[error(
         "column 't_s', {row}: duplicate time {t_s} s (same as the previous sample); time must be strictly increasing"
@@ -46,11 +40,7 @@ pub enum AnalysisError {
     #[error(
         "column 't_s', {row}: time {t_s} s is before the previous sample's {previous_s} s; time must be sorted ascending"
     )]
-    UnsortedTime {
-        row: RowRef,
-        t_s: f64,
-        previous_s: f64,
-    },
+    UnsortedTime { row: RowRef, t_s: f64, previous_s: f64 },
     /// The time step before `row` is larger than the gap rule allows.
     #[error(
         "column 't_s', {row}: gap of {step_s} s after the previous sample (t = {previous_s} s); the largest step allowed is {max_step_s} s"
@@ -62,9 +52,7 @@ pub enum AnalysisError {
         max_step_s: f64,
     },
     /// A column has a different number of samples than `t_s`.
-    #[error(
-        "column '{column}' has {len} samples but 't_s' has {expected}; all columns must have one sample per time"
-    )]
+    #[error("column '{column}' has {len} samples but 't_s' has {expected}; all columns must have one sample per time")]
     LengthMismatch {
         column: String,
         len: usize,
@@ -101,11 +89,7 @@ pub enum AnalysisError {
     #[error(
         "column '{column}', {row}: absolute pressure {value} Pa is not positive; absolute pressures must be > 0 Pa"
     )]
-    PressureNotPositive {
-        column: String,
-        row: RowRef,
-        value: f64,
-    },
+    PressureNotPositive { column: String, row: RowRef, value: f64 },
     /// Fewer cycle starts than the analysis needs.
     #[error("found {found} cycle starts from {source_desc}; at least {needed} are needed (that is {} complete cycles)", needed.saturating_sub(1))]
     TooFewCycles {
@@ -140,9 +124,7 @@ pub enum AnalysisError {
         watts: f64,
     },
     /// The averaging window is not inside the recorded time of a series.
-    #[error(
-        "window [{start_s}, {end_s}] s is not inside the time of '{series}' [{t_first_s}, {t_last_s}] s"
-    )]
+    #[error("window [{start_s}, {end_s}] s is not inside the time of '{series}' [{t_first_s}, {t_last_s}] s")]
     WindowOutsideSeries {
         series: String,
         start_s: f64,
@@ -163,9 +145,7 @@ impl AnalysisError {
     /// on line i + 2 when no comment lines precede it).
     pub(crate) fn sample_to_line(self, line_of_sample: &[usize]) -> Self {
         let map = |r: RowRef| match r {
-            RowRef::Sample(i) => line_of_sample
-                .get(i)
-                .map_or(RowRef::Sample(i), |&l| RowRef::Line(l)),
+            RowRef::Sample(i) => line_of_sample.get(i).map_or(RowRef::Sample(i), |&l| RowRef::Line(l)),
             line => line,
         };
         match self {
@@ -174,14 +154,8 @@ impl AnalysisError {
                 row: map(row),
                 value,
             },
-            AnalysisError::DuplicateTime { row, t_s } => {
-                AnalysisError::DuplicateTime { row: map(row), t_s }
-            }
-            AnalysisError::UnsortedTime {
-                row,
-                t_s,
-                previous_s,
-            } => AnalysisError::UnsortedTime {
+            AnalysisError::DuplicateTime { row, t_s } => AnalysisError::DuplicateTime { row: map(row), t_s },
+            AnalysisError::UnsortedTime { row, t_s, previous_s } => AnalysisError::UnsortedTime {
                 row: map(row),
                 t_s,
                 previous_s,
@@ -197,13 +171,11 @@ impl AnalysisError {
                 step_s,
                 max_step_s,
             },
-            AnalysisError::PressureNotPositive { column, row, value } => {
-                AnalysisError::PressureNotPositive {
-                    column,
-                    row: map(row),
-                    value,
-                }
-            }
+            AnalysisError::PressureNotPositive { column, row, value } => AnalysisError::PressureNotPositive {
+                column,
+                row: map(row),
+                value,
+            },
             other => other,
         }
     }

@@ -7,8 +7,7 @@ use crate::error::{AnalysisError, Result, RowRef};
 use crate::record::{CycleSource, Record};
 use crate::series;
 use crate::steady::{
-    CycleSummary, CycleWindow, SteadyConfig, SteadyVerdict, TransientReason, assess_steady,
-    cycle_summaries,
+    CycleSummary, CycleWindow, SteadyConfig, SteadyVerdict, TransientReason, assess_steady, cycle_summaries,
 };
 
 /// Where the pump's electric power comes from.
@@ -120,9 +119,7 @@ impl Assessment {
     /// The indicators whatever the verdict (check [`Assessment::is_steady`] before trusting them).
     pub fn indicators(&self) -> &Indicators {
         match self {
-            Assessment::Steady { indicators } | Assessment::Transient { indicators, .. } => {
-                indicators
-            }
+            Assessment::Steady { indicators } | Assessment::Transient { indicators, .. } => indicators,
         }
     }
 
@@ -137,11 +134,7 @@ impl Assessment {
 
 /// Find the cycles, test the trailing window for steady state and compute the Table 1
 /// indicators over it (§9).
-pub fn analyze(
-    record: &Record,
-    config: &IndicatorConfig,
-    pump: PumpPower<'_>,
-) -> Result<Assessment> {
+pub fn analyze(record: &Record, config: &IndicatorConfig, pump: PumpPower<'_>) -> Result<Assessment> {
     let starts = record.cycle_starts(&config.cycles)?;
     let cycles = checked_cycles(record, &starts, &config.cycles)?;
     let verdict: SteadyVerdict = assess_steady(&cycles, &config.steady)?;
@@ -158,11 +151,7 @@ pub fn analyze(
     })
 }
 
-fn checked_cycles(
-    record: &Record,
-    starts: &[f64],
-    source: &CycleSource,
-) -> Result<Vec<CycleSummary>> {
+fn checked_cycles(record: &Record, starts: &[f64], source: &CycleSource) -> Result<Vec<CycleSummary>> {
     if starts.len() < 2 {
         return Err(AnalysisError::TooFewCycles {
             found: starts.len(),
@@ -239,23 +228,19 @@ fn mean_pump_power(record: &Record, pump: PumpPower<'_>, a: f64, b: f64) -> Resu
     let t = record.t_s();
     let energy_j = match pump {
         PumpPower::Measured => {
-            let w = record
-                .pump_power_w()
-                .ok_or_else(|| AnalysisError::MissingColumn {
-                    column: "pump_power_w".to_string(),
-                    why: "PumpPower::Measured needs the measured pump power; or use \
+            let w = record.pump_power_w().ok_or_else(|| AnalysisError::MissingColumn {
+                column: "pump_power_w".to_string(),
+                why: "PumpPower::Measured needs the measured pump power; or use \
                           PumpPower::StateTimesCurve with the pump state"
-                        .to_string(),
-                })?;
+                    .to_string(),
+            })?;
             series::integrate_linear(t, w, a, b)
         }
         PumpPower::StateTimesCurve(curve) => {
-            let on = record
-                .pump_on()
-                .ok_or_else(|| AnalysisError::MissingColumn {
-                    column: "pump".to_string(),
-                    why: "PumpPower::StateTimesCurve needs the pump state column".to_string(),
-                })?;
+            let on = record.pump_on().ok_or_else(|| AnalysisError::MissingColumn {
+                column: "pump".to_string(),
+                why: "PumpPower::StateTimesCurve needs the pump state column".to_string(),
+            })?;
             let p = record.p_tank_abs_pa();
             let mut w = Vec::with_capacity(p.len());
             for (i, &p_i) in p.iter().enumerate() {

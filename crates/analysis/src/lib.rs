@@ -102,9 +102,7 @@ pub mod steady;
 pub use air::{Air, J_PER_MWH, P_ATM_PA, R_S_AIR, T_AIR_K};
 pub use energy::{EnergyAccount, PassageExergy, PassageFlow, PassageRole, energy_account};
 pub use error::{AnalysisError, Result, RowRef};
-pub use indicators::{
-    Assessment, IndicatorConfig, Indicators, PumpPower, analyze, indicators_over,
-};
+pub use indicators::{Assessment, IndicatorConfig, Indicators, PumpPower, analyze, indicators_over};
 pub use log_csv::{LogCsvOptions, MeasuredLog, read_log_csv, read_log_csv_path};
 pub use record::{CycleSource, GapRule, Record, RecordBuilder};
 pub use stats::{
@@ -112,6 +110,6 @@ pub use stats::{
     read_results_csv_path, repeat_stats,
 };
 pub use steady::{
-    CycleSummary, CycleWindow, SteadyConfig, SteadyCriterion, SteadyVerdict, TransientReason,
-    assess_steady, cycle_summaries,
+    CycleSummary, CycleWindow, SteadyConfig, SteadyCriterion, SteadyVerdict, TransientReason, assess_steady,
+    cycle_summaries,
 };

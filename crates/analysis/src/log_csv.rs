@@ -144,8 +144,8 @@ fn classify(header: &str, atmosphere_pa: f64) -> Result<Option<Column>> {
 /// Read a measured log from a CSV file.
 pub fn read_log_csv_path(path: impl AsRef<Path>, options: &LogCsvOptions) -> Result<MeasuredLog> {
     let path = path.as_ref();
-    let file = std::fs::File::open(path)
-        .map_err(|e| AnalysisError::Csv(format!("cannot open '{}': {e}", path.display())))?;
+    let file =
+        std::fs::File::open(path).map_err(|e| AnalysisError::Csv(format!("cannot open '{}': {e}", path.display())))?;
     read_log_csv(file, options)
 }
 
@@ -182,11 +182,7 @@ pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<M
         columns.push(c);
     }
     for (target, name, why) in [
-        (
-            Target::Time,
-            "t_s",
-            "the time column (t_s or t_ms) is required",
-        ),
+        (Target::Time, "t_s", "the time column (t_s or t_ms) is required"),
         (
             Target::Tank,
             "p_tank_kpa",
@@ -233,9 +229,7 @@ pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<M
             Target::Time | Target::Tank => builder,
         };
     }
-    let record = builder
-        .build()
-        .map_err(|e| e.sample_to_line(&line_of_sample))?;
+    let record = builder.build().map_err(|e| e.sample_to_line(&line_of_sample))?;
     Ok(MeasuredLog {
         record,
         ignored_columns,

@@ -97,10 +97,7 @@ impl RecordBuilder {
     pub fn build(self) -> Result<Record> {
         let n = self.t_s.len();
         if n < 2 {
-            return Err(AnalysisError::TooFewSamples {
-                found: n,
-                needed: 2,
-            });
+            return Err(AnalysisError::TooFewSamples { found: n, needed: 2 });
         }
         check_finite("t_s", &self.t_s)?;
         check_time(&self.t_s, self.gap_rule)?;
@@ -282,10 +279,7 @@ impl Record {
 
     /// Chamber pressure by name, Pa absolute.
     pub fn chamber(&self, name: &str) -> Option<&[f64]> {
-        self.chambers
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, p)| p.as_slice())
+        self.chambers.iter().find(|(n, _)| n == name).map(|(_, p)| p.as_slice())
     }
 
     /// Names of the chamber pressure columns, in insertion order.
@@ -295,10 +289,7 @@ impl Record {
 
     /// Valve command by name (true = energized).
     pub fn valve(&self, name: &str) -> Option<&[bool]> {
-        self.valves
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, v)| v.as_slice())
+        self.valves.iter().find(|(n, _)| n == name).map(|(_, v)| v.as_slice())
     }
 
     /// Names of the valve command columns, in insertion order.
@@ -331,38 +322,30 @@ impl Record {
             CycleSource::Auto => match &self.cycle_starts_s {
                 Some(s) => Ok(s.clone()),
                 None => {
-                    let name = self.first_inlet_valve().ok_or_else(|| {
-                        AnalysisError::MissingColumn {
-                            column: "valve_in*".to_string(),
-                            why: format!(
-                                "no explicit cycle starts and no inlet valve (a name starting with \
+                    let name = self.first_inlet_valve().ok_or_else(|| AnalysisError::MissingColumn {
+                        column: "valve_in*".to_string(),
+                        why: format!(
+                            "no explicit cycle starts and no inlet valve (a name starting with \
                                  'inlet', 'in_' or 'in' + digit) among the valves [{}]; choose \
                                  a CycleSource",
-                                self.valve_names().collect::<Vec<_>>().join(", ")
-                            ),
-                        }
+                            self.valve_names().collect::<Vec<_>>().join(", ")
+                        ),
                     })?;
                     self.cycle_starts(&CycleSource::ValveRisingEdge(name.to_string()))
                 }
             },
-            CycleSource::Explicit => {
-                self.cycle_starts_s
-                    .clone()
-                    .ok_or_else(|| AnalysisError::MissingColumn {
-                        column: "cycle_starts_s".to_string(),
-                        why: "CycleSource::Explicit needs explicit cycle start times".to_string(),
-                    })
-            }
+            CycleSource::Explicit => self.cycle_starts_s.clone().ok_or_else(|| AnalysisError::MissingColumn {
+                column: "cycle_starts_s".to_string(),
+                why: "CycleSource::Explicit needs explicit cycle start times".to_string(),
+            }),
             CycleSource::ValveRisingEdge(name) => {
-                let cmd = self
-                    .valve(name)
-                    .ok_or_else(|| AnalysisError::MissingColumn {
-                        column: format!("valve_{name}"),
-                        why: format!(
-                            "cycle starts are taken from its rising edges; valves present: [{}]",
-                            self.valve_names().collect::<Vec<_>>().join(", ")
-                        ),
-                    })?;
+                let cmd = self.valve(name).ok_or_else(|| AnalysisError::MissingColumn {
+                    column: format!("valve_{name}"),
+                    why: format!(
+                        "cycle starts are taken from its rising edges; valves present: [{}]",
+                        self.valve_names().collect::<Vec<_>>().join(", ")
+                    ),
+                })?;
                 Ok((1..cmd.len())
                     .filter(|&i| cmd[i] && !cmd[i - 1])
                     .map(|i| self.t_s[i])
@@ -373,10 +356,7 @@ impl Record {
                 level_abs_pa,
                 hysteresis_pa,
             } => {
-                for (name, value) in [
-                    ("level_abs_pa", *level_abs_pa),
-                    ("hysteresis_pa", *hysteresis_pa),
-                ] {
+                for (name, value) in [("level_abs_pa", *level_abs_pa), ("hysteresis_pa", *hysteresis_pa)] {
                     if !(value.is_finite() && value >= 0.0) {
                         return Err(AnalysisError::InvalidParameter {
                             name,
@@ -385,21 +365,14 @@ impl Record {
                         });
                     }
                 }
-                let p = self
-                    .chamber(chamber)
-                    .ok_or_else(|| AnalysisError::MissingColumn {
-                        column: format!("p_{chamber}"),
-                        why: format!(
-                            "cycle starts are taken from its upward crossings; chambers present: [{}]",
-                            self.chamber_names().collect::<Vec<_>>().join(", ")
-                        ),
-                    })?;
-                Ok(upward_crossings(
-                    &self.t_s,
-                    p,
-                    *level_abs_pa,
-                    *hysteresis_pa,
-                ))
+                let p = self.chamber(chamber).ok_or_else(|| AnalysisError::MissingColumn {
+                    column: format!("p_{chamber}"),
+                    why: format!(
+                        "cycle starts are taken from its upward crossings; chambers present: [{}]",
+                        self.chamber_names().collect::<Vec<_>>().join(", ")
+                    ),
+                })?;
+                Ok(upward_crossings(&self.t_s, p, *level_abs_pa, *hysteresis_pa))
             }
         }
     }

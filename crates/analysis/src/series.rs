@@ -8,12 +8,7 @@
 
 /// Call `segment(i, lo, hi)` for every interval `[t_i, t_{i+1}]` that overlaps `[a, b]`, with
 /// `[lo, hi]` the overlap, and sum the results. `t` must be strictly increasing with >= 2 samples.
-fn sum_over_segments(
-    t: &[f64],
-    a: f64,
-    b: f64,
-    mut segment: impl FnMut(usize, f64, f64) -> f64,
-) -> f64 {
+fn sum_over_segments(t: &[f64], a: f64, b: f64, mut segment: impl FnMut(usize, f64, f64) -> f64) -> f64 {
     if t.len() < 2 || b <= a {
         return 0.0;
     }

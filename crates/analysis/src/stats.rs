@@ -82,12 +82,7 @@ fn mean_std(x: impl Iterator<Item = f64> + Clone) -> MeanStd {
 /// an energy: its first term σ_f/f̄ is dimensionless and its second P̄·σ_P/f̄² is W²·s². The
 /// first-order Taylor expansion of e(P, f) = P/f about (P̄, f̄) gives the form above, and a
 /// Monte-Carlo check in the tests agrees with it (MODEL.md §10).
-pub fn energy_per_cycle_std(
-    power_mean_w: f64,
-    power_std_w: f64,
-    frequency_mean_hz: f64,
-    frequency_std_hz: f64,
-) -> f64 {
+pub fn energy_per_cycle_std(power_mean_w: f64, power_std_w: f64, frequency_mean_hz: f64, frequency_std_hz: f64) -> f64 {
     let f = frequency_mean_hz;
     ((power_std_w / f).powi(2) + (power_mean_w * frequency_std_hz / (f * f)).powi(2)).sqrt()
 }
@@ -177,21 +172,13 @@ pub enum GroupBy {
     Columns(Vec<String>),
 }
 
-const VALUE_COLUMNS: [&str; 4] = [
-    "frequency_hz",
-    "tank_pressure_kpa",
-    "valve_power_w",
-    "pump_power_w",
-];
+const VALUE_COLUMNS: [&str; 4] = ["frequency_hz", "tank_pressure_kpa", "valve_power_w", "pump_power_w"];
 
 /// Read a results table from a CSV file; see [`read_results_csv`].
-pub fn read_results_csv_path(
-    path: impl AsRef<Path>,
-    group_by: &GroupBy,
-) -> Result<Vec<GroupStats>> {
+pub fn read_results_csv_path(path: impl AsRef<Path>, group_by: &GroupBy) -> Result<Vec<GroupStats>> {
     let path = path.as_ref();
-    let file = std::fs::File::open(path)
-        .map_err(|e| AnalysisError::Csv(format!("cannot open '{}': {e}", path.display())))?;
+    let file =
+        std::fs::File::open(path).map_err(|e| AnalysisError::Csv(format!("cannot open '{}': {e}", path.display())))?;
     read_results_csv(file, group_by)
 }
 
@@ -212,16 +199,11 @@ pub fn read_results_csv<R: io::Read>(reader: R, group_by: &GroupBy) -> Result<Ve
     for (k, name) in VALUE_COLUMNS.iter().enumerate() {
         value_idx[k] = find(name).ok_or_else(|| AnalysisError::MissingColumn {
             column: name.to_string(),
-            why: format!(
-                "a results table needs the columns {}",
-                VALUE_COLUMNS.join(", ")
-            ),
+            why: format!("a results table needs the columns {}", VALUE_COLUMNS.join(", ")),
         })?;
     }
     let group_idx: Vec<usize> = match group_by {
-        GroupBy::AllOtherColumns => (0..headers.len())
-            .filter(|j| !value_idx.contains(j))
-            .collect(),
+        GroupBy::AllOtherColumns => (0..headers.len()).filter(|j| !value_idx.contains(j)).collect(),
         GroupBy::Columns(names) => names
             .iter()
             .map(|n| {

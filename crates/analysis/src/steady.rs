@@ -58,10 +58,7 @@ impl SteadyConfig {
         let positive = [
             ("window_s", self.window_s),
             ("period_tolerance_rel", self.period_tolerance_rel),
-            (
-                "tank_pressure_tolerance_pa",
-                self.tank_pressure_tolerance_pa,
-            ),
+            ("tank_pressure_tolerance_pa", self.tank_pressure_tolerance_pa),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {
@@ -133,24 +130,15 @@ pub enum TransientReason {
     /// Too few complete cycles in the window to judge.
     TooFewCycles { cycles: usize, min_cycles: usize },
     /// The cycle period still varies.
-    PeriodVaries {
-        variation_rel: f64,
-        tolerance_rel: f64,
-    },
+    PeriodVaries { variation_rel: f64, tolerance_rel: f64 },
     /// The per-cycle mean tank pressure still varies.
-    TankPressureVaries {
-        variation_pa: f64,
-        tolerance_pa: f64,
-    },
+    TankPressureVaries { variation_pa: f64, tolerance_pa: f64 },
 }
 
 impl fmt::Display for TransientReason {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            TransientReason::RecordTooShort {
-                available_s,
-                window_s,
-            } => write!(
+            TransientReason::RecordTooShort { available_s, window_s } => write!(
                 f,
                 "complete cycles span {available_s:.3} s, less than the {window_s} s window"
             ),
@@ -243,10 +231,7 @@ pub fn assess_steady(cycles: &[CycleSummary], config: &SteadyConfig) -> Result<S
         });
     }
     let periods: Vec<f64> = in_window.iter().map(|c| c.period_s).collect();
-    let pressures: Vec<f64> = in_window
-        .iter()
-        .map(|c| c.mean_tank_pressure_abs_pa)
-        .collect();
+    let pressures: Vec<f64> = in_window.iter().map(|c| c.mean_tank_pressure_abs_pa).collect();
     let mean_period = mean(&periods);
     let period_variation_rel = variation(&periods, config.criterion) / mean_period;
     let tank_pressure_variation_pa = variation(&pressures, config.criterion);
@@ -323,9 +308,7 @@ mod tests {
 
     #[test]
     fn alternating_periods_fail_spread_but_pass_drift() {
-        let periods: Vec<f64> = (0..40)
-            .map(|k| if k % 2 == 0 { 0.9 } else { 1.1 })
-            .collect();
+        let periods: Vec<f64> = (0..40).map(|k| if k % 2 == 0 { 0.9 } else { 1.1 }).collect();
         let c = cycles(&periods, 2e5);
         let spread = assess_steady(&c, &SteadyConfig::default()).unwrap();
         assert!(!spread.is_steady());
