@@ -1,0 +1,577 @@
+//! Flow-function characterization from two-tank tests (S37, S38) and the ISO 6358 law.
+//!
+//! Samples: `Ψ = V_high/(R_s T)·(−dp_high/dt)` at the smoothed `(p_high, p_low)`, keeping only
+//! samples with `p_high − p_low` above a threshold (near equilibrium the flow is tiny and the
+//! relative derivative noise huge). Two models are fitted: the constrained quartic of iso.md and
+//! the ISO 6358 law.
+
+use crate::derivative::{SavitzkyGolay, SgConfig};
+use crate::error::FitError;
+use crate::log::FlowTest;
+use crate::lsq::{FitQuality, Lsq, QualityAcc, solve_dense};
+use crate::units::{R_S_T, RHO_N, poly_variable};
+
+/// Options of the flow-sample extraction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlowSampleOptions {
+    /// Differentiation filter (default 501 samples, order 2: the 10 L tanks change slowly).
+    pub sg: SgConfig,
+    /// Smallest `p_high − p_low` kept, Pa (default 2 kPa, where the seed's procedure closes the valve).
+    pub min_difference_pa: f64,
+}
+
+impl Default for FlowSampleOptions {
+    fn default() -> Self {
+        Self {
+            sg: SgConfig {
+                half_window: 250,
+                order: 2,
+            },
+            min_difference_pa: 2e3,
+        }
+    }
+}
+
+/// Full-open flow-function samples (S37).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct FlowSamples {
+    /// Upstream pressure, absolute Pa.
+    pub p_high_pa: Vec<f64>,
+    /// Downstream pressure, absolute Pa.
+    pub p_low_pa: Vec<f64>,
+    /// Mass flow `Ψ`, kg/s.
+    pub mass_flow_kg_s: Vec<f64>,
+}
+
+impl FlowSamples {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.mass_flow_kg_s.len()
+    }
+
+    /// True when there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.mass_flow_kg_s.is_empty()
+    }
+
+    fn domain(&self) -> FlowDomain {
+        FlowDomain {
+            p_high_pa: crate::lsq::min_max(&self.p_high_pa),
+            p_low_pa: crate::lsq::min_max(&self.p_low_pa),
+        }
+    }
+
+    fn check(&self, what: &'static str, min: usize) -> Result<(), FitError> {
+        let n = self.len();
+        if self.p_high_pa.len() != n || self.p_low_pa.len() != n {
+            return Err(FitError::LengthMismatch {
+                what,
+                a: "p_high_pa",
+                len_a: self.p_high_pa.len(),
+                b: "mass_flow_kg_s",
+                len_b: n,
+            });
+        }
+        if n < min {
+            return Err(FitError::TooFewSamples { what, n, min });
+        }
+        Ok(())
+    }
+}
+
+/// The box of pressures the samples covered, absolute Pa (min, max).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FlowDomain {
+    /// Range of `p_high`.
+    pub p_high_pa: (f64, f64),
+    /// Range of `p_low`.
+    pub p_low_pa: (f64, f64),
+}
+
+impl FlowDomain {
+    /// True when `(p_high, p_low)` lies in the box.
+    pub fn contains(&self, p_high_pa: f64, p_low_pa: f64) -> bool {
+        (self.p_high_pa.0..=self.p_high_pa.1).contains(&p_high_pa)
+            && (self.p_low_pa.0..=self.p_low_pa.1).contains(&p_low_pa)
+    }
+}
+
+/// Flow samples from two-tank tests (S37), the half-window at each end of every test dropped.
+pub fn flow_samples(tests: &[FlowTest], v_high_m3: f64, options: FlowSampleOptions) -> Result<FlowSamples, FitError> {
+    if !(v_high_m3 > 0.0 && v_high_m3.is_finite()) {
+        return Err(FitError::InvalidParameter {
+            name: "v_high_m3",
+            value: v_high_m3,
+            allowed: "> 0 m³, finite",
+        });
+    }
+    if !(options.min_difference_pa >= 0.0) {
+        return Err(FitError::InvalidParameter {
+            name: "min_difference_pa",
+            value: options.min_difference_pa,
+            allowed: ">= 0 Pa",
+        });
+    }
+    let filter = SavitzkyGolay::new(options.sg)?;
+    let gain = v_high_m3 / R_S_T;
+    let m = options.sg.half_window;
+    let mut out = FlowSamples::default();
+    for test in tests {
+        let dpdt = filter.derivative(&test.t_s, &test.p_high_pa)?;
+        let hi = filter.smooth(&test.p_high_pa)?;
+        let lo = filter.smooth(&test.p_low_pa)?;
+        for i in m..test.t_s.len() - m {
+            if hi[i] - lo[i] > options.min_difference_pa {
+                out.p_high_pa.push(hi[i]);
+                out.p_low_pa.push(lo[i]);
+                out.mass_flow_kg_s.push(-gain * dpdt[i]);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Index of `a_ik` (multiplying `x^i y^k`) in the S38 coefficient order of iso.md:
+/// by total degree, and within a degree by rising power of `x`.
+pub const fn quartic_index(i: usize, k: usize) -> usize {
+    let d = i + k;
+    d * (d + 1) / 2 + i
+}
+
+/// The data-driven flow function `Ψ(p_high, p_low)` (S38) with `Ψ(p, p) = 0` built in.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuarticFlow {
+    /// `[a00, a01, a10, a02, a11, a20, a03, a12, a21, a30, a04, a13, a22, a31, a40]`, kg/s, with
+    /// `x = (p_high − p_a)/1e5`, `y = (p_low − p_a)/1e5`.
+    pub coefficients: [f64; 15],
+}
+
+impl QuarticFlow {
+    /// `Ψ` in kg/s, clamped to ≥ 0 (S38 with the iso.md clamp).
+    pub fn eval(&self, p_high_pa: f64, p_low_pa: f64) -> f64 {
+        self.eval_raw(poly_variable(p_high_pa), poly_variable(p_low_pa))
+            .max(0.0)
+    }
+
+    fn eval_raw(&self, x: f64, y: f64) -> f64 {
+        let mut s = 0.0;
+        for d in 0..=4 {
+            for i in 0..=d {
+                s += self.coefficients[quartic_index(i, d - i)] * x.powi(i as i32) * y.powi((d - i) as i32);
+            }
+        }
+        s
+    }
+}
+
+/// The quartic fit with its quality and domain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuarticFit {
+    /// The flow function.
+    pub model: QuarticFlow,
+    /// Quality on the samples (of the clamped model).
+    pub quality: FitQuality,
+    /// The box of the data; evaluation outside it is extrapolation.
+    pub domain: FlowDomain,
+}
+
+/// Fits `Ψ = (x − y)·g(x, y)` with `g` a full cubic (10 unknowns) and expands it to the 15 S38
+/// coefficients, so `Ψ(p, p) = 0` holds exactly (iso.md).
+pub fn fit_quartic(samples: &FlowSamples) -> Result<QuarticFit, FitError> {
+    const WHAT: &str = "quartic flow-function fit";
+    samples.check(WHAT, 10)?;
+    let mut lsq = Lsq::new(10);
+    let mut row = [0.0; 10];
+    for ((&ph, &pl), &q) in samples
+        .p_high_pa
+        .iter()
+        .zip(&samples.p_low_pa)
+        .zip(&samples.mass_flow_kg_s)
+    {
+        let (x, y) = (poly_variable(ph), poly_variable(pl));
+        let dxy = x - y;
+        for d in 0..=3 {
+            for i in 0..=d {
+                row[quartic_index(i, d - i)] = dxy * x.powi(i as i32) * y.powi((d - i) as i32);
+            }
+        }
+        lsq.add_row(&mut row, q);
+    }
+    let g = lsq.solve(WHAT)?;
+    let mut a = [0.0; 15];
+    for d in 0..=3 {
+        for i in 0..=d {
+            let k = d - i;
+            let gik = g[quartic_index(i, k)];
+            a[quartic_index(i + 1, k)] += gik;
+            a[quartic_index(i, k + 1)] -= gik;
+        }
+    }
+    let model = QuarticFlow { coefficients: a };
+    let mut acc = QualityAcc::default();
+    for ((&ph, &pl), &q) in samples
+        .p_high_pa
+        .iter()
+        .zip(&samples.p_low_pa)
+        .zip(&samples.mass_flow_kg_s)
+    {
+        acc.push(q, model.eval(ph, pl));
+    }
+    Ok(QuarticFit {
+        model,
+        quality: acc.finish(),
+        domain: samples.domain(),
+    })
+}
+
+/// ISO 6358 parameters (iso.md).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iso6358 {
+    /// Sonic conductance, m³/(s·Pa) at ANR (1 dm³/(s·bar) = 1e-8).
+    pub c_m3_per_s_pa: f64,
+    /// Critical pressure ratio.
+    pub b: f64,
+    /// Subsonic exponent.
+    pub m: f64,
+    /// Pressure ratio above which the flow falls linearly to zero.
+    pub r_lam: f64,
+}
+
+impl Iso6358 {
+    /// Mass flow from `p_high` to `p_low` (absolute Pa), kg/s; zero when `p_low ≥ p_high`.
+    pub fn mass_flow(&self, p_high_pa: f64, p_low_pa: f64) -> f64 {
+        if !(p_high_pa > p_low_pa) || p_high_pa <= 0.0 {
+            return 0.0;
+        }
+        self.c_m3_per_s_pa * RHO_N * p_high_pa * iso_shape(p_low_pa / p_high_pa, self.b, self.m, self.r_lam)
+    }
+}
+
+/// `Q/(C ρ_n p_high)` as a function of the pressure ratio `r` (iso.md).
+fn iso_shape(r: f64, b: f64, m: f64, r_lam: f64) -> f64 {
+    let sub = |r: f64| {
+        let s = (r - b) / (1.0 - b);
+        let u = (1.0 - s * s).max(0.0);
+        if m == 0.5 { u.sqrt() } else { u.powf(m) }
+    };
+    if r <= b {
+        1.0
+    } else if r <= r_lam {
+        sub(r)
+    } else {
+        sub(r_lam) * (1.0 - r) / (1.0 - r_lam)
+    }
+}
+
+/// Partial derivatives of [`iso_shape`] with respect to `b` and `m`.
+fn iso_shape_grad(r: f64, b: f64, m: f64, r_lam: f64) -> (f64, f64, f64) {
+    if r <= b {
+        return (1.0, 0.0, 0.0);
+    }
+    let (rr, lin) = if r <= r_lam {
+        (r, 1.0)
+    } else {
+        (r_lam, (1.0 - r) / (1.0 - r_lam))
+    };
+    let s = (rr - b) / (1.0 - b);
+    let u = (1.0 - s * s).max(1e-300);
+    let um = u.powf(m);
+    let ds_db = (rr - 1.0) / ((1.0 - b) * (1.0 - b));
+    let du_db = -2.0 * s * ds_db;
+    (lin * um, lin * m * um / u * du_db, lin * um * u.ln())
+}
+
+/// How the subsonic exponent is treated in [`fit_iso6358`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SubsonicExponent {
+    /// Held at this value (ISO 6358-1989 uses 0.5).
+    Fixed(f64),
+    /// Fitted together with `C` and `b`, starting from 0.5.
+    Free,
+}
+
+/// Options of the ISO 6358 fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Iso6358Options {
+    /// The subsonic exponent (default fixed at 0.5).
+    pub m: SubsonicExponent,
+    /// Laminar bound (default 0.995).
+    pub r_lam: f64,
+}
+
+impl Default for Iso6358Options {
+    fn default() -> Self {
+        Self {
+            m: SubsonicExponent::Fixed(0.5),
+            r_lam: 0.995,
+        }
+    }
+}
+
+/// The ISO 6358 fit with its quality and domain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Iso6358Fit {
+    /// The fitted law.
+    pub model: Iso6358,
+    /// Quality on the samples.
+    pub quality: FitQuality,
+    /// The box of the data.
+    pub domain: FlowDomain,
+}
+
+/// Best `C` for fixed `(b, m)` (the model is linear in `C`) and the residual sum of squares.
+fn best_c(samples: &FlowSamples, stride: usize, b: f64, m: f64, r_lam: f64) -> (f64, f64) {
+    let (mut sfy, mut sff, mut syy) = (0.0, 0.0, 0.0);
+    let it = samples
+        .p_high_pa
+        .iter()
+        .zip(&samples.p_low_pa)
+        .zip(&samples.mass_flow_kg_s)
+        .step_by(stride);
+    for ((&ph, &pl), &q) in it {
+        let f = RHO_N * ph * iso_shape(pl / ph, b, m, r_lam);
+        sfy += f * q;
+        sff += f * f;
+        syy += q * q;
+    }
+    if sff > 0.0 {
+        (sfy / sff, syy - sfy * sfy / sff)
+    } else {
+        (0.0, syy)
+    }
+}
+
+/// Fits ISO 6358 to flow samples: a grid over `b` (with `C` solved linearly at each `b`) refined
+/// by golden section, then, with a free exponent, Levenberg–Marquardt on `(C, b, m)`.
+pub fn fit_iso6358(samples: &FlowSamples, options: Iso6358Options) -> Result<Iso6358Fit, FitError> {
+    const WHAT: &str = "ISO 6358 fit";
+    samples.check(WHAT, 3)?;
+    let r_lam = options.r_lam;
+    if !(r_lam > 0.5 && r_lam < 1.0) {
+        return Err(FitError::InvalidParameter {
+            name: "r_lam",
+            value: r_lam,
+            allowed: "0.5 < r_lam < 1",
+        });
+    }
+    let m0 = match options.m {
+        SubsonicExponent::Fixed(m) if !(m > 0.0 && m <= 5.0) => {
+            return Err(FitError::InvalidParameter {
+                name: "m",
+                value: m,
+                allowed: "0 < m <= 5",
+            });
+        }
+        SubsonicExponent::Fixed(m) => m,
+        SubsonicExponent::Free => 0.5,
+    };
+    if let Some(i) = samples
+        .p_high_pa
+        .iter()
+        .zip(&samples.p_low_pa)
+        .position(|(h, l)| !(h > l && *l > 0.0))
+    {
+        return Err(FitError::NonPhysical {
+            what: WHAT,
+            detail: format!(
+                "sample {i} has p_high = {} Pa, p_low = {} Pa; ISO 6358 samples need p_high > p_low > 0",
+                samples.p_high_pa[i], samples.p_low_pa[i]
+            ),
+        });
+    }
+    let b_max = r_lam - 1e-3;
+    // The coarse scan only locates the basin: a thinned subset is plenty and keeps it O(n/stride).
+    let stride = (samples.len() / 20_000).max(1);
+    let grid = 100;
+    let mut best = (0.0, f64::INFINITY);
+    for j in 0..=grid {
+        let b = b_max * j as f64 / grid as f64;
+        let sse = best_c(samples, stride, b, m0, r_lam).1;
+        if sse < best.1 {
+            best = (b, sse);
+        }
+    }
+    let h = b_max / grid as f64;
+    let (mut lo, mut hi) = ((best.0 - h).max(0.0), (best.0 + h).min(b_max));
+    let phi = 0.5 * (5f64.sqrt() - 1.0);
+    let f = |b: f64| best_c(samples, 1, b, m0, r_lam).1;
+    let (mut x1, mut x2) = (hi - phi * (hi - lo), lo + phi * (hi - lo));
+    let (mut f1, mut f2) = (f(x1), f(x2));
+    while hi - lo > 1e-7 {
+        if f1 < f2 {
+            hi = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = hi - phi * (hi - lo);
+            f1 = f(x1);
+        } else {
+            lo = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = lo + phi * (hi - lo);
+            f2 = f(x2);
+        }
+    }
+    let b = 0.5 * (lo + hi);
+    let c = best_c(samples, 1, b, m0, r_lam).0;
+    let mut model = Iso6358 {
+        c_m3_per_s_pa: c,
+        b,
+        m: m0,
+        r_lam,
+    };
+    if options.m == SubsonicExponent::Free {
+        model = levenberg_marquardt(samples, model);
+    }
+    if !(model.c_m3_per_s_pa > 0.0) {
+        return Err(FitError::NonPhysical {
+            what: WHAT,
+            detail: format!(
+                "fitted sonic conductance {} m³/(s·Pa) is not positive: is the flow sign right?",
+                model.c_m3_per_s_pa
+            ),
+        });
+    }
+    let mut acc = QualityAcc::default();
+    for ((&ph, &pl), &q) in samples
+        .p_high_pa
+        .iter()
+        .zip(&samples.p_low_pa)
+        .zip(&samples.mass_flow_kg_s)
+    {
+        acc.push(q, model.mass_flow(ph, pl));
+    }
+    Ok(Iso6358Fit {
+        model,
+        quality: acc.finish(),
+        domain: samples.domain(),
+    })
+}
+
+fn sse(samples: &FlowSamples, model: &Iso6358) -> f64 {
+    samples
+        .p_high_pa
+        .iter()
+        .zip(&samples.p_low_pa)
+        .zip(&samples.mass_flow_kg_s)
+        .map(|((&ph, &pl), &q)| (q - model.mass_flow(ph, pl)).powi(2))
+        .sum()
+}
+
+/// Levenberg–Marquardt on `(C, b, m)` with Marquardt's diagonal scaling (C is ~1e-9, b and m ~1),
+/// keeping `0 ≤ b < r_lam` and `0.05 ≤ m ≤ 5`.
+fn levenberg_marquardt(samples: &FlowSamples, start: Iso6358) -> Iso6358 {
+    let mut model = start;
+    let mut cost = sse(samples, &model);
+    let mut lambda = 1e-3;
+    for _ in 0..100 {
+        let mut jtj = [0.0; 9];
+        let mut jtr = [0.0; 3];
+        for ((&ph, &pl), &q) in samples
+            .p_high_pa
+            .iter()
+            .zip(&samples.p_low_pa)
+            .zip(&samples.mass_flow_kg_s)
+        {
+            let (shape, d_b, d_m) = iso_shape_grad(pl / ph, model.b, model.m, model.r_lam);
+            let k = RHO_N * ph;
+            let j = [k * shape, k * model.c_m3_per_s_pa * d_b, k * model.c_m3_per_s_pa * d_m];
+            let r = q - k * model.c_m3_per_s_pa * shape;
+            for a in 0..3 {
+                jtr[a] += j[a] * r;
+                for c in 0..3 {
+                    jtj[a * 3 + c] += j[a] * j[c];
+                }
+            }
+        }
+        let mut improved = false;
+        while lambda < 1e12 {
+            let mut a = jtj;
+            for d in 0..3 {
+                a[d * 3 + d] += lambda * jtj[d * 3 + d].max(1e-300);
+            }
+            let Some(step) = solve_dense(a.to_vec(), jtr.to_vec()) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let trial = Iso6358 {
+                c_m3_per_s_pa: model.c_m3_per_s_pa + step[0],
+                b: (model.b + step[1]).clamp(0.0, model.r_lam - 1e-3),
+                m: (model.m + step[2]).clamp(0.05, 5.0),
+                r_lam: model.r_lam,
+            };
+            let trial_cost = sse(samples, &trial);
+            if trial_cost < cost {
+                let gain = (cost - trial_cost) / cost.max(1e-300);
+                model = trial;
+                cost = trial_cost;
+                lambda = (lambda * 0.3).max(1e-12);
+                improved = gain > 1e-12;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    model
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn quartic_index_follows_the_iso_md_order() {
+        let order = [
+            (0, 0),
+            (0, 1),
+            (1, 0),
+            (0, 2),
+            (1, 1),
+            (2, 0),
+            (0, 3),
+            (1, 2),
+            (2, 1),
+            (3, 0),
+        ];
+        for (n, (i, k)) in order.iter().enumerate() {
+            assert_eq!(quartic_index(*i, *k), n);
+        }
+        assert_eq!(quartic_index(4, 0), 14);
+        assert_eq!(quartic_index(0, 4), 10);
+    }
+
+    #[test]
+    fn iso_shape_gradient_matches_finite_differences() {
+        for &r in &[0.2, 0.5, 0.8, 0.997] {
+            let (b, m, rl) = (0.3, 0.6, 0.995);
+            let (_, db, dm) = iso_shape_grad(r, b, m, rl);
+            let h = 1e-6;
+            let fd_b = (iso_shape(r, b + h, m, rl) - iso_shape(r, b - h, m, rl)) / (2.0 * h);
+            let fd_m = (iso_shape(r, b, m + h, rl) - iso_shape(r, b, m - h, rl)) / (2.0 * h);
+            assert!(
+                (db - fd_b).abs() < 1e-5 && (dm - fd_m).abs() < 1e-5,
+                "r={r}: {db} {fd_b} {dm} {fd_m}"
+            );
+        }
+    }
+
+    #[test]
+    fn iso_flow_is_continuous_at_b_and_at_the_laminar_bound() {
+        let law = Iso6358 {
+            c_m3_per_s_pa: 1.5e-9,
+            b: 0.3,
+            m: 0.5,
+            r_lam: 0.995,
+        };
+        let p = 3e5;
+        for r in [0.3, 0.995] {
+            let a = law.mass_flow(p, p * (r - 1e-9));
+            let b = law.mass_flow(p, p * (r + 1e-9));
+            assert!((a - b).abs() < 1e-6 * law.mass_flow(p, 0.0));
+        }
+        assert_eq!(law.mass_flow(p, p), 0.0);
+    }
+}

@@ -1,0 +1,454 @@
+//! Reading and validating bench logs (CSV). The formats are documented in the crate root.
+//!
+//! Every check names the row (1-based line in the file, header = row 1) and the column, so a bad
+//! log is fixed at the source rather than fitted into nonsense.
+
+use std::collections::HashMap;
+use std::io::Read;
+use std::path::Path;
+
+use crate::error::LogError;
+use crate::units::{P_ATM_PA, gauge_kpa_to_abs_pa};
+
+/// Limits a log must meet.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LogLimits {
+    /// Fewest samples per test.
+    pub min_points: usize,
+    /// A time step above this multiple of the test's median step is a gap.
+    pub max_gap_factor: f64,
+}
+
+impl Default for LogLimits {
+    fn default() -> Self {
+        Self {
+            min_points: 20,
+            max_gap_factor: 5.0,
+        }
+    }
+}
+
+/// A pump characterization log: a rigid tank filled by the pump (S35, S36).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PumpLog {
+    /// Sample times, s.
+    pub t_s: Vec<f64>,
+    /// Tank pressure, absolute Pa.
+    pub p_tank_pa: Vec<f64>,
+    /// Electric power of the pump, W, when the log has a `power_w` column.
+    pub power_w: Option<Vec<f64>>,
+}
+
+/// One two-tank flow test (S37): upstream tank venting through the passage into the downstream one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FlowTest {
+    /// Test label (`test` column; empty when absent).
+    pub label: String,
+    /// Sample times, s.
+    pub t_s: Vec<f64>,
+    /// Upstream tank pressure, absolute Pa.
+    pub p_high_pa: Vec<f64>,
+    /// Downstream pressure, absolute Pa.
+    pub p_low_pa: Vec<f64>,
+}
+
+/// One valve pulse test (S39): command ON at `t = 0`, OFF at `t = pulse_s`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ValvePulse {
+    /// Test label (`test` column; empty when absent).
+    pub label: String,
+    /// Pulse length Δt, s.
+    pub pulse_s: f64,
+    /// Sample times, s (0 = command ON).
+    pub t_s: Vec<f64>,
+    /// Tank pressure, absolute Pa.
+    pub p_tank_pa: Vec<f64>,
+    /// Pressure on the other side of the valve, absolute Pa (atmosphere when the log has no
+    /// `p_other_kpa` column: the tank vents).
+    pub p_other_pa: Vec<f64>,
+}
+
+/// What a column holds, for range checks.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Kind {
+    Time,
+    GaugePressureKpa,
+    PowerW,
+    DurationS,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Column {
+    quantity: &'static str,
+    unit: &'static str,
+    kind: Kind,
+    required: bool,
+}
+
+impl Column {
+    fn header(&self) -> String {
+        format!("{}_{}", self.quantity, self.unit)
+    }
+}
+
+const T: Column = Column {
+    quantity: "t",
+    unit: "s",
+    kind: Kind::Time,
+    required: true,
+};
+const fn pressure(quantity: &'static str, required: bool) -> Column {
+    Column {
+        quantity,
+        unit: "kpa",
+        kind: Kind::GaugePressureKpa,
+        required,
+    }
+}
+const POWER: Column = Column {
+    quantity: "power",
+    unit: "w",
+    kind: Kind::PowerW,
+    required: false,
+};
+const PULSE: Column = Column {
+    quantity: "pulse",
+    unit: "s",
+    kind: Kind::DurationS,
+    required: false,
+};
+/// Header of the optional column that splits one file into several tests.
+pub const TEST_COLUMN: &str = "test";
+
+/// A parsed log: per test, the rows' file lines and one vector per requested column
+/// (`None` for an absent optional column).
+struct Table {
+    groups: Vec<Group>,
+}
+
+struct Group {
+    label: String,
+    rows: Vec<u64>,
+    cols: Vec<Option<Vec<f64>>>,
+}
+
+fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, LogError> {
+    if !(limits.max_gap_factor > 1.0) {
+        return Err(LogError::InvalidOption {
+            name: "max_gap_factor",
+            value: limits.max_gap_factor,
+            allowed: "> 1",
+        });
+    }
+    let mut csv = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .from_reader(rdr);
+    let headers: Vec<String> = csv
+        .headers()
+        .map_err(|e| csv_error(&e, 1))?
+        .iter()
+        .map(|h| h.to_ascii_lowercase())
+        .collect();
+    let mut index: Vec<Option<usize>> = Vec::with_capacity(spec.len());
+    for col in spec {
+        index.push(find_column(&headers, col, spec)?);
+    }
+    let test_idx = find_unique(&headers, TEST_COLUMN)?;
+
+    let mut groups: Vec<Group> = Vec::new();
+    let mut by_label: HashMap<String, usize> = HashMap::new();
+    let mut record = csv::ByteRecord::new();
+    loop {
+        let row = csv.position().line() + 1;
+        match csv.read_byte_record(&mut record) {
+            Ok(false) => break,
+            Ok(true) => {}
+            Err(e) => return Err(csv_error(&e, row)),
+        }
+        let row = record.position().map_or(row, |p| p.line());
+        let label = match test_idx {
+            Some(i) => String::from_utf8_lossy(&record[i]).into_owned(),
+            None => String::new(),
+        };
+        let g = match by_label.get(&label) {
+            Some(&g) => g,
+            None => {
+                by_label.insert(label.clone(), groups.len());
+                groups.push(Group {
+                    label,
+                    rows: Vec::new(),
+                    cols: index.iter().map(|i| i.map(|_| Vec::new())).collect(),
+                });
+                groups.len() - 1
+            }
+        };
+        let group = &mut groups[g];
+        group.rows.push(row);
+        for ((col, idx), values) in spec.iter().zip(&index).zip(group.cols.iter_mut()) {
+            if let (Some(idx), Some(values)) = (idx, values) {
+                values.push(cell(&record[*idx], row, col)?);
+            }
+        }
+    }
+    if groups.is_empty() {
+        return Err(LogError::TooFewPoints {
+            test: String::new(),
+            n: 0,
+            min: limits.min_points,
+        });
+    }
+    for g in &groups {
+        check_time(g, limits)?;
+    }
+    Ok(Table { groups })
+}
+
+fn csv_error(e: &csv::Error, row: u64) -> LogError {
+    let row = e.position().map_or(row, |p| p.line());
+    LogError::Csv {
+        row,
+        message: e.to_string(),
+    }
+}
+
+fn find_unique(headers: &[String], name: &str) -> Result<Option<usize>, LogError> {
+    let mut hits = headers.iter().enumerate().filter(|(_, h)| *h == name).map(|(i, _)| i);
+    let first = hits.next();
+    if hits.next().is_some() {
+        return Err(LogError::DuplicateColumn {
+            column: name.to_string(),
+        });
+    }
+    Ok(first)
+}
+
+/// Finds `col` by its exact header; a header with the same quantity and another unit (or none)
+/// is an error naming the allowed unit, so `p_tank_psi` is never read as kPa.
+fn find_column(headers: &[String], col: &Column, spec: &[Column]) -> Result<Option<usize>, LogError> {
+    let want = col.header();
+    if let Some(i) = find_unique(headers, &want)? {
+        return Ok(Some(i));
+    }
+    let prefix = format!("{}_", col.quantity);
+    for h in headers {
+        let other_unit = h.strip_prefix(&prefix);
+        // A longer quantity of the same log (e.g. `p_tank` vs a hypothetical `p`) is not a unit.
+        let is_other_column = spec
+            .iter()
+            .any(|c| c.quantity != col.quantity && h.starts_with(&format!("{}_", c.quantity)));
+        if h == col.quantity || (other_unit.is_some() && !is_other_column) {
+            return Err(LogError::WrongUnit {
+                column: h.clone(),
+                unit: other_unit.unwrap_or("(none)").to_string(),
+                allowed: col.unit.to_string(),
+                expected_header: want,
+            });
+        }
+    }
+    if col.required {
+        let expected: Vec<String> = spec.iter().filter(|c| c.required).map(Column::header).collect();
+        return Err(LogError::MissingColumn {
+            column: want,
+            found: headers.join(", "),
+            expected: expected.join(", "),
+        });
+    }
+    Ok(None)
+}
+
+fn cell(bytes: &[u8], row: u64, col: &Column) -> Result<f64, LogError> {
+    let text = std::str::from_utf8(bytes).unwrap_or("");
+    let value = match text.parse::<f64>() {
+        Ok(v) if v.is_finite() => v,
+        _ => {
+            return Err(LogError::NotFinite {
+                row,
+                column: col.header(),
+                value: String::from_utf8_lossy(bytes).into_owned(),
+            });
+        }
+    };
+    let allowed = match col.kind {
+        Kind::Time => None,
+        // Absolute pressure must stay positive: gauge above −p_a.
+        Kind::GaugePressureKpa if value <= -P_ATM_PA * 1e-3 => Some("> -101.325 kPa gauge (absolute pressure > 0)"),
+        Kind::PowerW if value < 0.0 => Some(">= 0 W"),
+        Kind::DurationS if value <= 0.0 => Some("> 0 s"),
+        _ => None,
+    };
+    match allowed {
+        Some(allowed) => Err(LogError::OutOfRange {
+            row,
+            column: col.header(),
+            value,
+            allowed: allowed.to_string(),
+        }),
+        None => Ok(value),
+    }
+}
+
+/// Times (column 0 of every spec) must strictly increase, without gaps, and be numerous enough.
+fn check_time(g: &Group, limits: LogLimits) -> Result<(), LogError> {
+    let t = g.cols[0].as_deref().unwrap_or(&[]);
+    if t.len() < limits.min_points.max(2) {
+        return Err(LogError::TooFewPoints {
+            test: g.label.clone(),
+            n: t.len(),
+            min: limits.min_points.max(2),
+        });
+    }
+    let column = T.header();
+    for i in 1..t.len() {
+        if !(t[i] > t[i - 1]) {
+            return Err(LogError::TimeNotIncreasing {
+                row: g.rows[i],
+                column,
+                t_s: t[i],
+                previous_s: t[i - 1],
+            });
+        }
+    }
+    let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    let mid = steps.len() / 2;
+    let median = *steps.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let limit = limits.max_gap_factor * median;
+    for i in 1..t.len() {
+        let step = t[i] - t[i - 1];
+        if step > limit {
+            return Err(LogError::Gap {
+                row: g.rows[i],
+                column,
+                step_s: step,
+                limit_s: limit,
+                factor: limits.max_gap_factor,
+                median_s: median,
+            });
+        }
+    }
+    Ok(())
+}
+
+fn to_abs(v: Vec<f64>) -> Vec<f64> {
+    v.into_iter().map(gauge_kpa_to_abs_pa).collect()
+}
+
+fn open(path: &Path) -> Result<std::fs::File, LogError> {
+    std::fs::File::open(path).map_err(|source| LogError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Reads a pump log: `t_s,p_tank_kpa[,power_w]`, one test per file.
+pub fn read_pump_log<R: Read>(rdr: R, limits: LogLimits) -> Result<PumpLog, LogError> {
+    let spec = [T, pressure("p_tank", true), POWER];
+    let mut table = parse(rdr, &spec, limits)?;
+    if table.groups.len() != 1 {
+        let second = &table.groups[1];
+        return Err(LogError::MultipleTests {
+            row: second.rows[0],
+            label: second.label.clone(),
+        });
+    }
+    let mut g = table.groups.remove(0);
+    let power_w = g.cols[2].take();
+    Ok(PumpLog {
+        t_s: g.cols[0].take().unwrap_or_default(),
+        p_tank_pa: to_abs(g.cols[1].take().unwrap_or_default()),
+        power_w,
+    })
+}
+
+/// Reads two-tank flow tests: `[test,]t_s,p_high_kpa,p_low_kpa`; one test per file, or several
+/// told apart by the `test` column.
+pub fn read_flow_log<R: Read>(rdr: R, limits: LogLimits) -> Result<Vec<FlowTest>, LogError> {
+    let spec = [T, pressure("p_high", true), pressure("p_low", true)];
+    let table = parse(rdr, &spec, limits)?;
+    Ok(table
+        .groups
+        .into_iter()
+        .map(|mut g| FlowTest {
+            label: g.label,
+            t_s: g.cols[0].take().unwrap_or_default(),
+            p_high_pa: to_abs(g.cols[1].take().unwrap_or_default()),
+            p_low_pa: to_abs(g.cols[2].take().unwrap_or_default()),
+        })
+        .collect())
+}
+
+/// Reads valve pulse tests: `[test,]t_s,p_tank_kpa[,p_other_kpa][,pulse_s]`. The pulse length comes
+/// from the `pulse_s` column (constant within a test) or, when the log has none, from `pulse_s`.
+pub fn read_valve_pulse_log<R: Read>(
+    rdr: R,
+    pulse_s: Option<f64>,
+    limits: LogLimits,
+) -> Result<Vec<ValvePulse>, LogError> {
+    if let Some(p) = pulse_s
+        && !(p > 0.0 && p.is_finite())
+    {
+        return Err(LogError::InvalidOption {
+            name: "pulse_s",
+            value: p,
+            allowed: "> 0 s, finite",
+        });
+    }
+    let spec = [T, pressure("p_tank", true), pressure("p_other", false), PULSE];
+    let table = parse(rdr, &spec, limits)?;
+    let mut out = Vec::with_capacity(table.groups.len());
+    for mut g in table.groups {
+        let pulse = match (g.cols[3].take(), pulse_s) {
+            (Some(col), _) => {
+                let first = col[0];
+                if let Some(i) = col.iter().position(|&v| v != first) {
+                    return Err(LogError::NotConstant {
+                        row: g.rows[i],
+                        column: PULSE.header(),
+                        test: g.label,
+                        value: col[i],
+                        first,
+                    });
+                }
+                first
+            }
+            (None, Some(p)) => p,
+            (None, None) => {
+                return Err(LogError::MissingColumn {
+                    column: PULSE.header(),
+                    found: String::from("(no pulse length given by the caller either)"),
+                    expected: "t_s, p_tank_kpa, and pulse_s unless the caller gives the pulse length".to_string(),
+                });
+            }
+        };
+        let t_s = g.cols[0].take().unwrap_or_default();
+        let n = t_s.len();
+        let p_other_pa = g.cols[2].take().map_or_else(|| vec![P_ATM_PA; n], to_abs);
+        out.push(ValvePulse {
+            label: g.label,
+            pulse_s: pulse,
+            t_s,
+            p_tank_pa: to_abs(g.cols[1].take().unwrap_or_default()),
+            p_other_pa,
+        });
+    }
+    Ok(out)
+}
+
+/// [`read_pump_log`] from a file.
+pub fn read_pump_log_file(path: impl AsRef<Path>, limits: LogLimits) -> Result<PumpLog, LogError> {
+    read_pump_log(std::io::BufReader::new(open(path.as_ref())?), limits)
+}
+
+/// [`read_flow_log`] from a file.
+pub fn read_flow_log_file(path: impl AsRef<Path>, limits: LogLimits) -> Result<Vec<FlowTest>, LogError> {
+    read_flow_log(std::io::BufReader::new(open(path.as_ref())?), limits)
+}
+
+/// [`read_valve_pulse_log`] from a file.
+pub fn read_valve_pulse_log_file(
+    path: impl AsRef<Path>,
+    pulse_s: Option<f64>,
+    limits: LogLimits,
+) -> Result<Vec<ValvePulse>, LogError> {
+    read_valve_pulse_log(std::io::BufReader::new(open(path.as_ref())?), pulse_s, limits)
+}
