@@ -1,0 +1,234 @@
+use super::{OdeSystem, StepError, Stepper, Tolerances, Work, error_norm, initial_step};
+
+// Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, Table II.5.2).
+const C2: f64 = 1.0 / 5.0;
+const C3: f64 = 3.0 / 10.0;
+const C4: f64 = 4.0 / 5.0;
+const C5: f64 = 8.0 / 9.0;
+const A21: f64 = 1.0 / 5.0;
+const A31: f64 = 3.0 / 40.0;
+const A32: f64 = 9.0 / 40.0;
+const A41: f64 = 44.0 / 45.0;
+const A42: f64 = -56.0 / 15.0;
+const A43: f64 = 32.0 / 9.0;
+const A51: f64 = 19372.0 / 6561.0;
+const A52: f64 = -25360.0 / 2187.0;
+const A53: f64 = 64448.0 / 6561.0;
+const A54: f64 = -212.0 / 729.0;
+const A61: f64 = 9017.0 / 3168.0;
+const A62: f64 = -355.0 / 33.0;
+const A63: f64 = 46732.0 / 5247.0;
+const A64: f64 = 49.0 / 176.0;
+const A65: f64 = -5103.0 / 18656.0;
+const A71: f64 = 35.0 / 384.0;
+const A73: f64 = 500.0 / 1113.0;
+const A74: f64 = 125.0 / 192.0;
+const A75: f64 = -2187.0 / 6784.0;
+const A76: f64 = 11.0 / 84.0;
+const E1: f64 = 71.0 / 57600.0;
+const E3: f64 = -71.0 / 16695.0;
+const E4: f64 = 71.0 / 1920.0;
+const E5: f64 = -17253.0 / 339200.0;
+const E6: f64 = 22.0 / 525.0;
+const E7: f64 = -1.0 / 40.0;
+// Continuous extension of order 4 (Hairer's DOPRI5 `contd5`).
+const D1: f64 = -12715105075.0 / 11282082432.0;
+const D3: f64 = 87487479700.0 / 32700410799.0;
+const D4: f64 = -10690763975.0 / 1880347072.0;
+const D5: f64 = 701980252875.0 / 199316789632.0;
+const D6: f64 = -1453857185.0 / 822651844.0;
+const D7: f64 = 69997945.0 / 29380423.0;
+
+/// Dormand–Prince 5(4) with FSAL and a 4th-order dense output: the explicit workhorse for
+/// mildly stiff pneumatic networks once the flow laws are Lipschitz at Δp = 0.
+#[derive(Clone, Debug)]
+pub struct Dopri5 {
+    tol: Tolerances,
+    t: f64,
+    t_prev: f64,
+    h: f64,
+    y: Vec<f64>,
+    k: [Vec<f64>; 7],
+    ytmp: Vec<f64>,
+    ynew: Vec<f64>,
+    err: Vec<f64>,
+    rcont: [Vec<f64>; 5],
+    work: Work,
+}
+
+impl Dopri5 {
+    pub fn new(n: usize, tol: Tolerances) -> Self {
+        let v = || vec![0.0; n];
+        Dopri5 {
+            tol,
+            t: 0.0,
+            t_prev: 0.0,
+            h: 0.0,
+            y: v(),
+            k: [v(), v(), v(), v(), v(), v(), v()],
+            ytmp: v(),
+            ynew: v(),
+            err: v(),
+            rcont: [v(), v(), v(), v(), v()],
+            work: Work::default(),
+        }
+    }
+
+    #[inline]
+    fn stage(&mut self, coeffs: &[(usize, f64)], h: f64) {
+        let n = self.y.len();
+        for i in 0..n {
+            let mut acc = 0.0;
+            for &(j, a) in coeffs {
+                acc += a * self.k[j][i];
+            }
+            self.ytmp[i] = self.y[i] + h * acc;
+        }
+    }
+
+    /// Attempts a step of size `h`; returns the error norm.
+    fn attempt<S: OdeSystem>(&mut self, sys: &mut S, h: f64) -> Result<f64, S::Error> {
+        let t = self.t;
+        let n = self.y.len();
+        macro_rules! eval {
+            ($c:expr, $k:expr) => {{
+                let (ytmp, k) = (&self.ytmp, &mut self.k[$k]);
+                sys.rhs(t + $c * h, ytmp, k)?;
+            }};
+        }
+        self.stage(&[(0, A21)], h);
+        eval!(C2, 1);
+        self.stage(&[(0, A31), (1, A32)], h);
+        eval!(C3, 2);
+        self.stage(&[(0, A41), (1, A42), (2, A43)], h);
+        eval!(C4, 3);
+        self.stage(&[(0, A51), (1, A52), (2, A53), (3, A54)], h);
+        eval!(C5, 4);
+        self.stage(&[(0, A61), (1, A62), (2, A63), (3, A64), (4, A65)], h);
+        eval!(1.0, 5);
+        for i in 0..n {
+            let k = &self.k;
+            self.ynew[i] =
+                self.y[i] + h * (A71 * k[0][i] + A73 * k[2][i] + A74 * k[3][i] + A75 * k[4][i] + A76 * k[5][i]);
+        }
+        {
+            let (ynew, k6) = (&self.ynew, &mut self.k[6]);
+            sys.rhs(t + h, ynew, k6)?;
+        }
+        self.work.rhs_evals += 6;
+        for i in 0..n {
+            let k = &self.k;
+            self.err[i] = h * (E1 * k[0][i] + E3 * k[2][i] + E4 * k[3][i] + E5 * k[4][i] + E6 * k[5][i] + E7 * k[6][i]);
+        }
+        Ok(error_norm(sys, self.tol.rtol, &self.y, &self.ynew, &self.err))
+    }
+}
+
+impl Stepper for Dopri5 {
+    fn name(&self) -> &'static str {
+        "dopri5"
+    }
+
+    fn reset<S: OdeSystem>(&mut self, sys: &mut S, t: f64, y: &[f64]) -> Result<(), S::Error> {
+        self.t = t;
+        self.t_prev = t;
+        self.y.copy_from_slice(y);
+        sys.rhs(t, &self.y, &mut self.k[0])?;
+        self.work.rhs_evals += 1;
+        self.work.resets += 1;
+        let guess = initial_step(sys, self.tol.rtol, &self.y, &self.k[0], 5);
+        // The step size that worked before a switch is usually a good start after it.
+        self.h = if self.h > 0.0 {
+            self.h.min(guess.max(self.h * 0.1))
+        } else {
+            guess
+        };
+        // Dense output of a zero-length "step" is the state itself.
+        self.rcont[0].copy_from_slice(y);
+        for r in &mut self.rcont[1..] {
+            r.fill(0.0);
+        }
+        Ok(())
+    }
+
+    fn step<S: OdeSystem>(&mut self, sys: &mut S, t_max: f64) -> Result<f64, StepError<S::Error>> {
+        let mut h = self.h.min(self.tol.h_max_s);
+        loop {
+            let remaining = t_max - self.t;
+            let clamped = h >= remaining;
+            if clamped {
+                h = remaining;
+            }
+            if h < self.tol.h_min_s && !clamped {
+                return Err(StepError::StepTooSmall { t: self.t, h });
+            }
+            match self.attempt(sys, h) {
+                Ok(err) if err <= 1.0 => {
+                    let n = self.y.len();
+                    for i in 0..n {
+                        let dy = self.ynew[i] - self.y[i];
+                        let bspl = h * self.k[0][i] - dy;
+                        self.rcont[0][i] = self.y[i];
+                        self.rcont[1][i] = dy;
+                        self.rcont[2][i] = bspl;
+                        self.rcont[3][i] = dy - h * self.k[6][i] - bspl;
+                        let k = &self.k;
+                        self.rcont[4][i] = h
+                            * (D1 * k[0][i] + D3 * k[2][i] + D4 * k[3][i] + D5 * k[4][i] + D6 * k[5][i] + D7 * k[6][i]);
+                    }
+                    self.t_prev = self.t;
+                    self.t = if clamped { t_max } else { self.t + h };
+                    std::mem::swap(&mut self.y, &mut self.ynew);
+                    self.k.swap(0, 6); // FSAL
+                    self.work.steps += 1;
+                    let fac = if err == 0.0 {
+                        5.0
+                    } else {
+                        (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
+                    };
+                    // A step cut short by t_max says nothing about the size the error allows.
+                    self.h = if clamped { self.h.max(h * fac) } else { h * fac };
+                    return Ok(self.t);
+                }
+                Ok(err) => {
+                    self.work.rejected += 1;
+                    h *= (0.9 * err.powf(-0.2)).clamp(0.1, 0.9);
+                }
+                Err(e) => {
+                    // A trial stage may leave the physical domain when the step is too long.
+                    self.work.rejected += 1;
+                    h *= 0.25;
+                    if h < self.tol.h_min_s {
+                        return Err(StepError::System(e));
+                    }
+                }
+            }
+        }
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn y(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn interpolate(&self, t: f64, out: &mut [f64]) {
+        let h = self.t - self.t_prev;
+        if h <= 0.0 {
+            out.copy_from_slice(&self.y);
+            return;
+        }
+        let s = ((t - self.t_prev) / h).clamp(0.0, 1.0);
+        let s1 = 1.0 - s;
+        let r = &self.rcont;
+        for i in 0..out.len() {
+            out[i] = r[0][i] + s * (r[1][i] + s1 * (r[2][i] + s * (r[3][i] + s1 * r[4][i])));
+        }
+    }
+
+    fn work(&self) -> Work {
+        self.work
+    }
+}

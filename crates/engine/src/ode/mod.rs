@@ -1,0 +1,111 @@
+//! One-step integrators with dense output, behind a small trait.
+//!
+//! The engine never integrates across a discontinuity: it ends a step on every valve kink and
+//! [`Stepper::reset`]s the method at every command change, which discards the previous
+//! right-hand side (the "first same as last" stage), the only history a one-step method keeps.
+//! The choice among the methods here was made by measurement: `docs/decisions/integrator.md`.
+
+mod bs23;
+mod dopri5;
+mod rk4;
+
+pub use bs23::Bs23;
+pub use dopri5::Dopri5;
+pub use rk4::Rk4Fixed;
+
+use serde::{Deserialize, Serialize};
+
+/// A system `dy/dt = f(t, y)` whose evaluation may fail (a non-physical state).
+pub trait OdeSystem {
+    type Error;
+    fn dim(&self) -> usize;
+    /// Leading components that enter the error norm (the rest are quadratures that follow).
+    fn controlled(&self) -> usize {
+        self.dim()
+    }
+    /// Absolute tolerance of component `i`.
+    fn atol(&self, i: usize) -> f64;
+    fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Self::Error>;
+}
+
+/// Relative tolerance and step limits.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Tolerances {
+    pub rtol: f64,
+    /// Largest step, s.
+    pub h_max_s: f64,
+    /// Smallest step before the integrator gives up, s.
+    pub h_min_s: f64,
+}
+
+impl Default for Tolerances {
+    fn default() -> Self {
+        Tolerances {
+            rtol: 1e-6,
+            h_max_s: 0.05,
+            h_min_s: 1e-12,
+        }
+    }
+}
+
+/// Why a step failed.
+#[derive(Debug)]
+pub enum StepError<E> {
+    /// The right-hand side failed even for the smallest allowed step.
+    System(E),
+    /// The step size fell below `h_min`.
+    StepTooSmall { t: f64, h: f64 },
+}
+
+/// Work counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Work {
+    pub steps: u64,
+    pub rejected: u64,
+    pub rhs_evals: u64,
+    pub resets: u64,
+}
+
+/// A one-step method with continuous extension.
+pub trait Stepper {
+    fn name(&self) -> &'static str;
+    /// Starts afresh at `(t, y)`: forgets every stage of the previous steps.
+    fn reset<S: OdeSystem>(&mut self, sys: &mut S, t: f64, y: &[f64]) -> Result<(), S::Error>;
+    /// Takes one accepted step ending at or before `t_max`; returns its end time. A step that
+    /// is clamped to `t_max` ends exactly on it.
+    fn step<S: OdeSystem>(&mut self, sys: &mut S, t_max: f64) -> Result<f64, StepError<S::Error>>;
+    /// Time and state at the end of the last step (or of the reset).
+    fn t(&self) -> f64;
+    fn y(&self) -> &[f64];
+    /// State at `t` within the last step, from the continuous extension.
+    fn interpolate(&self, t: f64, out: &mut [f64]);
+    fn work(&self) -> Work;
+}
+
+/// Weighted RMS norm of an error estimate (Hairer, Nørsett & Wanner, II.4).
+#[inline]
+pub(crate) fn error_norm<S: OdeSystem>(sys: &S, rtol: f64, y0: &[f64], y1: &[f64], err: &[f64]) -> f64 {
+    let m = sys.controlled();
+    let mut acc = 0.0;
+    for i in 0..m {
+        let sc = sys.atol(i) + rtol * y0[i].abs().max(y1[i].abs());
+        let e = err[i] / sc;
+        acc += e * e;
+    }
+    (acc / m as f64).sqrt()
+}
+
+/// Initial step from the scale of `y` and `f` (Hairer's heuristic, first part).
+pub(crate) fn initial_step<S: OdeSystem>(sys: &S, rtol: f64, y: &[f64], f: &[f64], order: i32) -> f64 {
+    let m = sys.controlled();
+    let (mut d0, mut d1) = (0.0, 0.0);
+    for i in 0..m {
+        let sc = sys.atol(i) + rtol * y[i].abs();
+        d0 += (y[i] / sc).powi(2);
+        d1 += (f[i] / sc).powi(2);
+    }
+    let (d0, d1) = ((d0 / m as f64).sqrt(), (d1 / m as f64).sqrt());
+    let h = if d0 < 1e-5 || d1 < 1e-5 { 1e-6 } else { 0.01 * d0 / d1 };
+    // Keep the local error of the first step near the tolerance: h ~ tol^(1/(order+1)).
+    h.min(rtol.powf(1.0 / (order as f64 + 1.0)) * 0.1).max(1e-9)
+}

@@ -1,0 +1,585 @@
+//! The hybrid simulation loop: continuous pressures between discrete controller actions.
+//!
+//! Two ways to drive the controller (MODEL.md §8):
+//! - [`Mode::Sampled`]: at a fixed rate (1 kHz by default, as the paper's dSPACE). Steps are
+//!   not cut at every sample: each accepted step is scanned sample by sample through the
+//!   dense output, and the controller's reaction is taken at the first sample where its
+//!   commands change. There the step is truncated and the integrator restarted.
+//! - [`Mode::EventLocated`]: the controller acts at the exact time a watched condition becomes
+//!   true, located on the dense output to [`EVENT_TIME_TOL_S`].
+//!
+//! In both, steps end on every valve kink (known in advance from S40/S41) and the method is
+//! reset at every command change, so no step ever spans a discontinuity of the right-hand side.
+
+use airloop_control::{Commands, Condition, Controller, Status};
+use airloop_model::dynamics::{self, ModelError};
+use airloop_model::{InvalidNetwork, Network};
+use serde::{Deserialize, Serialize};
+
+use crate::ode::{Bs23, Dopri5, Rk4Fixed, StepError, Stepper, Tolerances, Work};
+use crate::plant::Plant;
+use crate::record::{EnergyTotals, MassAccount, NodeMass, Trace};
+
+/// Width to which event mode locates a threshold crossing, s.
+pub const EVENT_TIME_TOL_S: f64 = 1e-10;
+
+/// How the controller is driven.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Mode {
+    /// At `rate_hz`, commands taking effect at the sample instant.
+    Sampled { rate_hz: f64 },
+    /// At the exact crossing of each watched condition.
+    EventLocated,
+}
+
+/// Which integrator to use (see `docs/decisions/integrator.md`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum IntegratorKind {
+    Dopri5,
+    Bs23,
+    /// Fixed step, no error control (the paper's Simulink setting was 1 ms).
+    Rk4Fixed {
+        h_s: f64,
+    },
+}
+
+/// Options of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Options {
+    pub duration_s: f64,
+    pub mode: Mode,
+    pub integrator: IntegratorKind,
+    pub tolerances: Tolerances,
+    /// Absolute pressure tolerance, Pa.
+    pub atol_pa: f64,
+    /// Output rate of the trace; `None` records no trace (memory then stays constant).
+    pub record_hz: Option<f64>,
+    /// Keep the time of every cycle boundary (a few bytes per cycle).
+    pub keep_cycle_times: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            duration_s: 60.0,
+            mode: Mode::Sampled { rate_hz: 1000.0 },
+            integrator: IntegratorKind::Dopri5,
+            tolerances: Tolerances::default(),
+            atol_pa: 1.0,
+            record_hz: None,
+            keep_cycle_times: true,
+        }
+    }
+}
+
+impl Options {
+    pub fn validate(&self) -> Result<(), SimError> {
+        let bad =
+            |field: &str, value: f64, allowed: &str| Err(SimError::Options(format!("{field} = {value}: {allowed}")));
+        if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
+            return bad("duration", self.duration_s, "must be a positive number of seconds");
+        }
+        if let Mode::Sampled { rate_hz } = self.mode
+            && !(rate_hz.is_finite() && rate_hz > 0.0)
+        {
+            return bad("sample rate", rate_hz, "must be positive (Hz)");
+        }
+        if let Some(r) = self.record_hz
+            && !(r.is_finite() && r > 0.0)
+        {
+            return bad("record rate", r, "must be positive (Hz)");
+        }
+        if let IntegratorKind::Rk4Fixed { h_s } = self.integrator
+            && !(h_s.is_finite() && h_s > 0.0)
+        {
+            return bad("fixed step", h_s, "must be positive (s)");
+        }
+        let t = &self.tolerances;
+        if !(t.rtol > 0.0 && t.rtol < 1.0) {
+            return bad("rtol", t.rtol, "must lie in (0, 1)");
+        }
+        if !(self.atol_pa > 0.0) {
+            return bad("atol", self.atol_pa, "must be positive (Pa)");
+        }
+        if !(t.h_max_s > 0.0 && t.h_min_s > 0.0 && t.h_min_s < t.h_max_s) {
+            return bad("h_max", t.h_max_s, "steps need 0 < h_min < h_max");
+        }
+        Ok(())
+    }
+}
+
+/// A controller phase that could not complete, with the pressures at that time.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StallReport {
+    pub phase: usize,
+    #[serde(skip)]
+    pub unmet: Condition,
+    /// The unmet condition in words, gauge kPa.
+    pub unmet_text: String,
+    pub t_s: f64,
+    /// Gauge pressure of every node then, kPa.
+    pub pressures_gauge_kpa: Vec<(String, f64)>,
+}
+
+/// Everything a run produced.
+#[derive(Clone, Debug, Serialize)]
+pub struct Outcome {
+    pub t_end_s: f64,
+    /// Absolute pressure of each node at the end, Pa.
+    pub final_p_abs_pa: Vec<f64>,
+    pub mass: MassAccount,
+    pub energy: EnergyTotals,
+    /// Times at which a cycle ended and the next began, s.
+    pub cycle_ends_s: Vec<f64>,
+    pub cycles: u64,
+    #[serde(skip)]
+    pub status: Status,
+    /// Set when the run stopped early because a phase could not complete.
+    pub stall: Option<StallReport>,
+    pub trace: Option<Trace>,
+    pub work: Work,
+    /// Controller updates that changed a command.
+    pub switches: u64,
+    /// Located threshold crossings (event mode).
+    pub events: u64,
+    /// Evaluations of a fitted flow law outside its fitted domain.
+    pub out_of_domain_evaluations: u64,
+}
+
+/// Why a run could not be carried out.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("invalid network: {0}")]
+    Network(#[from] InvalidNetwork),
+    #[error("invalid options: {0}")]
+    Options(String),
+    #[error(
+        "the controller drives {controller} valves and reads {sensors} sensors, but the network has {valves} valves and {nodes} nodes"
+    )]
+    Mismatch {
+        controller: usize,
+        sensors: usize,
+        valves: usize,
+        nodes: usize,
+    },
+    #[error(transparent)]
+    Model(#[from] ModelError),
+    #[error("t = {t_s:.6} s: the integrator's step fell to {h_s:.3e} s; the system is too stiff or discontinuous here")]
+    StepTooSmall { t_s: f64, h_s: f64 },
+}
+
+impl From<StepError<ModelError>> for SimError {
+    fn from(e: StepError<ModelError>) -> Self {
+        match e {
+            StepError::System(m) => SimError::Model(m),
+            StepError::StepTooSmall { t, h } => SimError::StepTooSmall { t_s: t, h_s: h },
+        }
+    }
+}
+
+/// Simulates `net` under `ctrl`.
+pub fn simulate<C: Controller>(net: &Network, ctrl: &mut C, opts: &Options) -> Result<Outcome, SimError> {
+    net.validate()?;
+    opts.validate()?;
+    let dim = Plant::state_dim(net);
+    match opts.integrator {
+        IntegratorKind::Dopri5 => Run::new(net, ctrl, opts, Dopri5::new(dim, opts.tolerances)).go(),
+        IntegratorKind::Bs23 => Run::new(net, ctrl, opts, Bs23::new(dim, opts.tolerances)).go(),
+        IntegratorKind::Rk4Fixed { h_s } => Run::new(net, ctrl, opts, Rk4Fixed::new(dim, h_s)).go(),
+    }
+}
+
+struct Run<'a, C, S> {
+    net: &'a Network,
+    ctrl: &'a mut C,
+    opts: &'a Options,
+    stepper: S,
+    plant: Plant<'a>,
+    cmd: Commands,
+    applied: Commands,
+    last_change_s: Vec<f64>,
+    pump_last_change_s: f64,
+    energy: EnergyTotals,
+    cycles: u64,
+    cycle_ends: Vec<f64>,
+    stall: Option<StallReport>,
+    trace: Option<Trace>,
+    next_out: u64,
+    ybuf: Vec<f64>,
+    switches: u64,
+    events: u64,
+}
+
+impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
+    fn new(net: &'a Network, ctrl: &'a mut C, opts: &'a Options, stepper: S) -> Self {
+        let nv = net.valves.len();
+        Run {
+            net,
+            ctrl,
+            opts,
+            stepper,
+            plant: Plant::new(net, opts.atol_pa),
+            cmd: Commands::new(nv),
+            applied: Commands::new(nv),
+            last_change_s: vec![0.0; nv],
+            pump_last_change_s: 0.0,
+            energy: EnergyTotals {
+                valve_on_s: vec![0.0; nv],
+                ..EnergyTotals::default()
+            },
+            cycles: 0,
+            cycle_ends: Vec::new(),
+            stall: None,
+            trace: opts.record_hz.map(|_| Trace::new(net)),
+            next_out: 0,
+            ybuf: vec![0.0; Plant::state_dim(net)],
+            switches: 0,
+            events: 0,
+        }
+    }
+
+    fn n(&self) -> usize {
+        self.net.nodes.len()
+    }
+
+    /// Applies the controller's commands at `t`; `true` if any changed.
+    fn apply(&mut self, t: f64) -> bool {
+        let mut changed = false;
+        for v in 0..self.cmd.valves.len() {
+            let on = self.cmd.valves[v];
+            if on != self.applied.valves[v] {
+                if self.applied.valves[v] {
+                    self.energy.valve_on_s[v] += t - self.last_change_s[v];
+                }
+                self.last_change_s[v] = t;
+                self.applied.valves[v] = on;
+                self.plant.valves[v].set_command(&self.net.valves[v].timing, t, on);
+                changed = true;
+            }
+        }
+        if self.cmd.pump != self.applied.pump {
+            if self.applied.pump {
+                self.energy.pump_on_s += t - self.pump_last_change_s;
+            }
+            self.pump_last_change_s = t;
+            self.applied.pump = self.cmd.pump;
+            self.plant.pump_on = self.cmd.pump;
+            changed = true;
+        }
+        if changed {
+            self.switches += 1;
+        }
+        changed
+    }
+
+    /// Calls the controller at `t` with the state in `ybuf`; `true` if a command changed.
+    fn control(&mut self, t: f64) -> bool {
+        let n = self.n();
+        self.ctrl.update(t, &self.ybuf[..n], &mut self.cmd);
+        let st = self.ctrl.status();
+        while self.cycles < st.cycles {
+            self.cycles += 1;
+            if self.opts.keep_cycle_times {
+                self.cycle_ends.push(st.cycle_start_s);
+            }
+        }
+        if let Some(s) = &st.stall
+            && self.stall.is_none()
+        {
+            self.stall = Some(self.stall_report(s.phase, s.unmet, s.t_s));
+        }
+        self.apply(t)
+    }
+
+    fn stall_report(&self, phase: usize, unmet: Condition, t_s: f64) -> StallReport {
+        let n = self.n();
+        let atm = self.net.air.p_atm_pa;
+        let name = |i: usize| self.net.nodes[i].name.clone();
+        let unmet_text = match unmet {
+            Condition::AtLeast { node, p_pa } => format!("p({}) ≥ {:.1} kPa", name(node), (p_pa - atm) / 1e3),
+            Condition::AtMost { node, p_pa } => format!("p({}) ≤ {:.1} kPa", name(node), (p_pa - atm) / 1e3),
+            Condition::DiffAtMost { a, b, dp_pa } => {
+                format!("p({}) − p({}) ≤ {:.1} kPa", name(a), name(b), dp_pa / 1e3)
+            }
+        };
+        StallReport {
+            phase,
+            unmet,
+            unmet_text,
+            t_s,
+            pressures_gauge_kpa: (0..n).map(|i| (name(i), (self.ybuf[i] - atm) / 1e3)).collect(),
+        }
+    }
+
+    /// Records trace samples with times before `t_end` (or up to it, if `inclusive`).
+    fn record_until(&mut self, t_end: f64, inclusive: bool) -> Result<(), SimError> {
+        let Some(rate) = self.opts.record_hz else { return Ok(()) };
+        let n = self.n();
+        let mut y = std::mem::take(&mut self.ybuf);
+        let result = (|| {
+            loop {
+                let t = self.next_out as f64 / rate;
+                if t > self.opts.duration_s || t > t_end || (!inclusive && t >= t_end) {
+                    return Ok(());
+                }
+                self.stepper.interpolate(t, &mut y);
+                self.plant.update_gamma(t);
+                let p = &y[..n];
+                dynamics::volumes(self.net, t, p, &mut self.plant.ws)?;
+                let drive = dynamics::Drive {
+                    gamma: &self.plant.gamma,
+                    pump_on: self.plant.pump_on,
+                };
+                dynamics::flows(self.net, p, &drive, &mut self.plant.ws);
+                let tr = self.trace.as_mut().expect("trace exists when recording");
+                tr.t_s.push(t);
+                for i in 0..n {
+                    tr.p_abs_pa[i].push(p[i]);
+                    tr.volume_m3[i].push(self.plant.ws.volumes[i]);
+                }
+                for (a, act) in self.net.actuators.iter().enumerate() {
+                    let pa: Vec<f64> = act.chambers.iter().map(|&c| p[c]).collect();
+                    tr.theta_rad[a].push(act.model.bending(&pa, self.net.air.p_atm_pa).theta_rad);
+                }
+                let mut valve_w = 0.0;
+                for v in 0..self.net.valves.len() {
+                    tr.gamma[v].push(self.plant.gamma[v]);
+                    tr.command[v].push(self.applied.valves[v]);
+                    if self.applied.valves[v] {
+                        valve_w += self.net.valves[v].power_w;
+                    }
+                }
+                for (k, q) in self.plant.ws.passage_flow.iter().enumerate() {
+                    tr.passage_flow_kg_s[k].push(*q);
+                }
+                tr.pump_on.push(self.applied.pump);
+                tr.pump_power_w.push(self.plant.ws.pump_power_w);
+                tr.valve_power_w.push(valve_w);
+                self.next_out += 1;
+            }
+        })();
+        self.ybuf = y;
+        result
+    }
+
+    fn go(mut self) -> Result<Outcome, SimError> {
+        let n = self.n();
+        let (cv, cs) = (self.cmd.valves.len(), n);
+        let _ = cs;
+        if cv != self.net.valves.len() {
+            return Err(SimError::Mismatch {
+                controller: cv,
+                sensors: n,
+                valves: self.net.valves.len(),
+                nodes: n,
+            });
+        }
+        for (i, node) in self.net.nodes.iter().enumerate() {
+            self.ybuf[i] = node.p0_abs_pa;
+        }
+        dynamics::volumes(self.net, 0.0, &self.ybuf[..n], &mut self.plant.ws)?;
+        let mut initial = vec![0.0; n];
+        dynamics::masses(self.net, &self.ybuf[..n], &self.plant.ws, &mut initial);
+
+        self.control(0.0);
+        let y0 = self.ybuf.clone();
+        self.stepper.reset(&mut self.plant, 0.0, &y0)?;
+        match self.opts.mode {
+            Mode::Sampled { rate_hz } => self.run_sampled(rate_hz)?,
+            Mode::EventLocated => self.run_events()?,
+        }
+        let t_end = self.stepper.t();
+        self.record_until(t_end, true)?;
+        // Close the books on energized time.
+        for v in 0..self.applied.valves.len() {
+            if self.applied.valves[v] {
+                self.energy.valve_on_s[v] += t_end - self.last_change_s[v];
+            }
+        }
+        if self.applied.pump {
+            self.energy.pump_on_s += t_end - self.pump_last_change_s;
+        }
+        self.energy.valve_energy_j = self
+            .energy
+            .valve_on_s
+            .iter()
+            .zip(&self.net.valves)
+            .map(|(s, v)| s * v.power_w)
+            .sum();
+        let y = self.stepper.y().to_vec();
+        self.energy.pump_energy_j = y[self.plant.energy_index()];
+        dynamics::volumes(self.net, t_end, &y[..n], &mut self.plant.ws)?;
+        let mut fin = vec![0.0; n];
+        dynamics::masses(self.net, &y[..n], &self.plant.ws, &mut fin);
+        let np = self.net.pumps.len();
+        let mass = MassAccount {
+            nodes: (0..n)
+                .map(|i| NodeMass {
+                    name: self.net.nodes[i].name.clone(),
+                    initial_kg: initial[i],
+                    final_kg: fin[i],
+                    from_atmosphere_kg: y[n + i],
+                    to_atmosphere_kg: y[2 * n + i],
+                })
+                .collect(),
+            pumped_kg: y[3 * n..3 * n + np].to_vec(),
+        };
+        Ok(Outcome {
+            t_end_s: t_end,
+            final_p_abs_pa: y[..n].to_vec(),
+            mass,
+            energy: self.energy,
+            cycle_ends_s: self.cycle_ends,
+            cycles: self.cycles,
+            status: self.ctrl.status(),
+            stall: self.stall,
+            trace: self.trace,
+            work: self.stepper.work(),
+            switches: self.switches,
+            events: self.events,
+            out_of_domain_evaluations: self.plant.ws.out_of_domain,
+        })
+    }
+
+    /// Restarts the integrator from the state in `ybuf` at `t`.
+    fn restart(&mut self, t: f64) -> Result<(), SimError> {
+        let y = std::mem::take(&mut self.ybuf);
+        let r = self.stepper.reset(&mut self.plant, t, &y);
+        self.ybuf = y;
+        Ok(r?)
+    }
+
+    fn run_sampled(&mut self, rate_hz: f64) -> Result<(), SimError> {
+        let t_end = self.opts.duration_s;
+        let mut k: u64 = 1;
+        while self.stepper.t() < t_end && self.stall.is_none() {
+            let t0 = self.stepper.t();
+            let t_lim = t_end.min(self.plant.next_kink(t0));
+            let t1 = self.stepper.step(&mut self.plant, t_lim)?;
+            let mut restarted = false;
+            loop {
+                let tk = k as f64 / rate_hz;
+                if tk > t1 {
+                    break;
+                }
+                self.record_until(tk, false)?;
+                self.stepper.interpolate(tk, &mut self.ybuf);
+                k += 1;
+                if self.control(tk) || self.stall.is_some() {
+                    self.restart(tk)?;
+                    restarted = true;
+                    break;
+                }
+            }
+            if !restarted {
+                self.record_until(t1, false)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn run_events(&mut self) -> Result<(), SimError> {
+        let n = self.n();
+        let t_end = self.opts.duration_s;
+        let mut watch: Vec<Condition> = Vec::new();
+        self.ctrl.watch(&mut watch);
+        let mut p_start = vec![0.0; n];
+        let mut yb = vec![0.0; self.ybuf.len()];
+        while self.stepper.t() < t_end && self.stall.is_none() {
+            let t0 = self.stepper.t();
+            p_start.copy_from_slice(&self.stepper.y()[..n]);
+            let deadline = self.ctrl.next_deadline(t0).filter(|d| *d > t0).unwrap_or(f64::INFINITY);
+            let t_lim = t_end.min(self.plant.next_kink(t0)).min(deadline);
+            let t1 = self.stepper.step(&mut self.plant, t_lim)?;
+            // Earliest crossing among the watched conditions, scanning a few interior points
+            // so that a threshold crossed and re-crossed within one step is not missed.
+            let mut first: Option<f64> = None;
+            for c in &watch {
+                if c.margin(&p_start) >= 0.0 {
+                    continue;
+                }
+                let (mut a, mut ga) = (t0, c.margin(&p_start));
+                const SCAN: usize = 4;
+                for j in 1..=SCAN {
+                    let b = if j == SCAN {
+                        t1
+                    } else {
+                        t0 + (t1 - t0) * j as f64 / SCAN as f64
+                    };
+                    if first.is_some_and(|f| a >= f) {
+                        break;
+                    }
+                    self.stepper.interpolate(b, &mut yb);
+                    let gb = c.margin(&yb[..n]);
+                    if gb >= 0.0 {
+                        let te = locate(&self.stepper, c, a, ga, b, &mut yb, n);
+                        if first.is_none_or(|f| te < f) {
+                            first = Some(te);
+                        }
+                        break;
+                    }
+                    (a, ga) = (b, gb);
+                }
+            }
+            let act_at = match first {
+                Some(te) => {
+                    self.events += 1;
+                    Some(te)
+                }
+                None if t1 >= deadline => Some(t1),
+                None => None,
+            };
+            if let Some(te) = act_at {
+                self.record_until(te, false)?;
+                self.stepper.interpolate(te, &mut self.ybuf);
+                self.control(te);
+                // Restart even without a change: the step beyond te was computed past a
+                // controller action and is discarded.
+                self.restart(te)?;
+                watch.clear();
+                self.ctrl.watch(&mut watch);
+            } else {
+                self.record_until(t1, false)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Illinois (modified regula falsi) on the dense output: the crossing of `c` in `(a, b]`,
+/// returned as the right end of a bracket narrower than [`EVENT_TIME_TOL_S`], so the condition
+/// holds there.
+fn locate<S: Stepper>(st: &S, c: &Condition, mut a: f64, mut ga: f64, mut b: f64, y: &mut [f64], n: usize) -> f64 {
+    st.interpolate(b, y);
+    let mut gb = c.margin(&y[..n]);
+    let mut side = 0i8;
+    for _ in 0..200 {
+        if b - a <= EVENT_TIME_TOL_S {
+            break;
+        }
+        let mut t = (a * gb - b * ga) / (gb - ga);
+        if !(t > a && t < b) {
+            t = 0.5 * (a + b);
+        }
+        st.interpolate(t, y);
+        let g = c.margin(&y[..n]);
+        if g >= 0.0 {
+            b = t;
+            gb = g;
+            if side == 1 {
+                ga *= 0.5;
+            }
+            side = 1;
+        } else {
+            a = t;
+            ga = g;
+            if side == -1 {
+                gb *= 0.5;
+            }
+            side = -1;
+        }
+    }
+    b
+}
