@@ -1,5 +1,6 @@
 //! TOML snippets of fit results, ready to paste into a system file.
 //!
+//! Scalars are written to 6 significant digits; coefficient arrays at full precision.
 //! Quantities carry their unit in a string (`"3 L/min"`, `"200 kPa"` gauge, `"0.2 s"`) as the
 //! config files do; dimensionless numbers are bare floats. Polynomial coefficients are in kg/s
 //! (flow) or W (power) per power of the gauge pressure in units of 100 kPa, the S38 convention of
@@ -143,8 +144,13 @@ fn range(r: (f64, f64)) -> String {
     format!("[{}, {}]", kpa(r.0), kpa(r.1))
 }
 
+/// Coefficients keep full (round-trip) precision: polynomial terms cancel, so rounding each to a
+/// few digits could move the sum by far more than the fit's error.
 fn array(v: &[f64]) -> String {
-    let items: Vec<String> = v.iter().map(|&c| float(c)).collect();
+    let items: Vec<String> = v
+        .iter()
+        .map(|&c| if c.is_finite() { format!("{c:?}") } else { float(c) })
+        .collect();
     format!("[{}]", items.join(", "))
 }
 
