@@ -56,6 +56,9 @@ pub struct Options {
     pub atol_pa: f64,
     /// Output rate of the trace; `None` records no trace (memory then stays constant).
     pub record_hz: Option<f64>,
+    /// Start of the recorded part, s: indicators need only the trailing window.
+    #[serde(default)]
+    pub record_from_s: f64,
     /// Keep the time of every cycle boundary (a few bytes per cycle).
     pub keep_cycle_times: bool,
 }
@@ -69,6 +72,7 @@ impl Default for Options {
             tolerances: Tolerances::default(),
             atol_pa: 1.0,
             record_hz: None,
+            record_from_s: 0.0,
             keep_cycle_times: true,
         }
     }
@@ -233,7 +237,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             cycle_ends: Vec::new(),
             stall: None,
             trace: opts.record_hz.map(|_| Trace::new(net)),
-            next_out: 0,
+            next_out: opts.record_hz.map_or(0, |r| (opts.record_from_s.max(0.0) * r).ceil() as u64),
             ybuf: vec![0.0; Plant::state_dim(net)],
             switches: 0,
             events: 0,

@@ -1,1 +1,23 @@
-//! airloop-lab
+//! Experiments on a system: run one mechanism at one working point, compare mechanisms, sweep
+//! working points, and compute the paper's indicators (main-text Table 1) from the run.
+//!
+//! This is the layer between the engine and the command line. A simulated run is turned into
+//! the same [`airloop_analysis::Record`] a measured log becomes, so simulated and measured
+//! indicators come from the same code.
+//!
+//! ```
+//! use airloop_control::Mechanism;
+//! use airloop_lab::{Experiment, run};
+//! let system = airloop_lab::reference_system();
+//! let exp = Experiment::from_system(&system, Mechanism::Iear);
+//! let r = run(&system, &exp).unwrap();
+//! assert!(r.row.steady && r.row.frequency_hz > 0.3);
+//! ```
+
+mod experiment;
+mod sweep;
+
+pub use experiment::{
+    Experiment, LabError, ResultRow, RunResult, mechanisms_of, record_from_trace, reference_system, run,
+};
+pub use sweep::{SweepGrid, compare, sweep};

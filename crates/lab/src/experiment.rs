@@ -1,0 +1,270 @@
+use airloop_analysis::{Assessment, IndicatorConfig, PumpPower, Record, SteadyConfig, analyze};
+use airloop_config::{ControllerSpec, System};
+use airloop_control::{Mechanism, PumpHysteresis, StallConfig, Thresholds, gauge_kpa_to_abs_pa};
+use airloop_engine::{Options, Outcome, SimError, StallReport, Trace, simulate};
+use serde::Serialize;
+
+/// One run: a mechanism at a working point, for a duration.
+#[derive(Clone, Debug)]
+pub struct Experiment {
+    pub mechanism: Mechanism,
+    /// Gauge pressures, Pa.
+    pub p_high_pa: f64,
+    pub p_low_pa: f64,
+    /// Recirculation stop difference (IEAR), Pa.
+    pub dp_pa: f64,
+    pub options: Options,
+    /// Trailing window the indicators average over, s (the paper's 20 s).
+    pub window_s: f64,
+    /// Output rate of the trace the indicators are computed from, Hz.
+    pub indicator_rate_hz: f64,
+    /// Keep the whole trace (for plots and `--trace`), not only the window.
+    pub full_trace: bool,
+}
+
+impl Experiment {
+    /// The system's own working point and run options, with `mechanism`.
+    pub fn from_system(system: &System, mechanism: Mechanism) -> Self {
+        let th = &system.controller.thresholds;
+        let atm = system.network.air.p_atm_pa;
+        Experiment {
+            mechanism,
+            p_high_pa: th.p_high_pa - atm,
+            p_low_pa: th.p_low_pa - atm,
+            dp_pa: th.dp_recirc_pa,
+            options: system.simulation.clone(),
+            window_s: 20.0,
+            indicator_rate_hz: 1000.0,
+            full_trace: false,
+        }
+    }
+
+    fn thresholds(&self, base: &Thresholds) -> Thresholds {
+        Thresholds {
+            p_high_pa: gauge_kpa_to_abs_pa(self.p_high_pa / 1e3),
+            p_low_pa: gauge_kpa_to_abs_pa(self.p_low_pa / 1e3),
+            dp_recirc_pa: self.dp_pa,
+            ..*base
+        }
+    }
+}
+
+/// The machine-readable result of one run (the `--json` RESULT of the CLI). Pressures gauge.
+#[derive(Clone, Debug, Serialize, PartialEq)]
+pub struct ResultRow {
+    pub mechanism: String,
+    pub p_high_kpa: f64,
+    pub p_low_kpa: f64,
+    /// `None` for mechanisms without recirculation.
+    pub dp_kpa: Option<f64>,
+    pub steady: bool,
+    pub frequency_hz: f64,
+    pub tank_pressure_kpa: f64,
+    pub valves_on_avg: f64,
+    pub valve_power_w: f64,
+    pub pump_power_w: f64,
+    pub power_w: f64,
+    pub energy_mwh_per_cycle: f64,
+    /// Completed cycles over the whole run.
+    pub cycles: u64,
+    /// Why the numbers are not steady-state ones, if they are not.
+    pub note: Option<String>,
+}
+
+/// A run with everything it produced.
+#[derive(Clone, Debug)]
+pub struct RunResult {
+    pub row: ResultRow,
+    pub outcome: Outcome,
+    pub assessment: Option<Assessment>,
+}
+
+impl RunResult {
+    pub fn stall(&self) -> Option<&StallReport> {
+        self.outcome.stall.as_ref()
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum LabError {
+    #[error("mechanism {mechanism}: {reason}")]
+    Controller { mechanism: String, reason: String },
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("indicators: {0}")]
+    Analysis(#[from] airloop_analysis::AnalysisError),
+}
+
+/// The mechanisms a system's layout supports: DIDO always, IEAR with links, EEAR with a buffer.
+pub fn mechanisms_of(system: &System) -> Vec<Mechanism> {
+    let l = &system.layout;
+    let links = !l.links.is_empty();
+    let buffer = l.buffer.is_some() && l.chambers.iter().all(|c| c.buffer_outlet.is_some());
+    Mechanism::ALL
+        .into_iter()
+        .filter(|m| (!m.recirculates() || links) && (!m.uses_buffer() || buffer))
+        .collect()
+}
+
+/// Builds the controller of `exp` for `system`.
+fn controller(system: &System, exp: &Experiment) -> Result<airloop_control::PhaseController, LabError> {
+    let spec: &ControllerSpec = &system.controller;
+    let err = |e: airloop_control::ControlError| LabError::Controller {
+        mechanism: exp.mechanism.as_str().into(),
+        reason: e.to_string(),
+    };
+    let th = exp.thresholds(&spec.thresholds);
+    let ctl = match &spec.phases {
+        Some(phases) => airloop_control::PhaseController::new(
+            phases.clone(),
+            system.network.nodes.len(),
+            system.network.valves.len(),
+        )
+        .map_err(err)?,
+        None => airloop_control::PhaseController::from_template(exp.mechanism, &system.layout, &th).map_err(err)?,
+    };
+    ctl.with_pump(spec.pump.clone())
+        .map_err(err)?
+        .with_stall(spec.stall.clone())
+        .map_err(err)
+}
+
+/// Runs `exp` on `system` and computes its indicators over the trailing window.
+pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
+    let mut ctl = controller(system, exp)?;
+    let mut opts = exp.options.clone();
+    if opts.record_hz.is_none() || !exp.full_trace {
+        opts.record_hz = Some(exp.indicator_rate_hz);
+    }
+    if !exp.full_trace {
+        // One extra second so the first cycle of the window starts inside the record.
+        opts.record_from_s = (opts.duration_s - exp.window_s - 5.0).max(0.0);
+    }
+    let outcome = simulate(&system.network, &mut ctl, &opts)?;
+    let recirc = exp.mechanism.recirculates();
+    let mut row = ResultRow {
+        mechanism: exp.mechanism.as_str().into(),
+        p_high_kpa: exp.p_high_pa / 1e3,
+        p_low_kpa: exp.p_low_pa / 1e3,
+        dp_kpa: recirc.then_some(exp.dp_pa / 1e3),
+        steady: false,
+        frequency_hz: f64::NAN,
+        tank_pressure_kpa: f64::NAN,
+        valves_on_avg: f64::NAN,
+        valve_power_w: f64::NAN,
+        pump_power_w: f64::NAN,
+        power_w: f64::NAN,
+        energy_mwh_per_cycle: f64::NAN,
+        cycles: outcome.cycles,
+        note: None,
+    };
+    if let Some(s) = &outcome.stall {
+        row.note = Some(format!(
+            "stalled at t = {:.3} s in phase {}: {} never held ({})",
+            s.t_s,
+            s.phase,
+            s.unmet_text,
+            s.pressures_gauge_kpa
+                .iter()
+                .map(|(n, p)| format!("{n} {p:.1} kPa"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+        return Ok(RunResult {
+            row,
+            outcome,
+            assessment: None,
+        });
+    }
+    let trace = outcome
+        .trace
+        .as_ref()
+        .expect("indicators are computed from a recorded trace");
+    let record = record_from_trace(trace, system, &outcome.cycle_ends_s)?;
+    let power_per_valve = system.network.valves.first().map_or(0.0, |v| v.power_w);
+    let config = IndicatorConfig {
+        steady: SteadyConfig {
+            window_s: exp.window_s,
+            ..SteadyConfig::default()
+        },
+        atmosphere_pa: system.network.air.p_atm_pa,
+        ..IndicatorConfig::new(power_per_valve)
+    };
+    let assessment = match analyze(&record, &config, PumpPower::Measured) {
+        Ok(a) => Some(a),
+        Err(e) => {
+            row.note = Some(format!("no indicators: {e}"));
+            None
+        }
+    };
+    if let Some(a) = &assessment {
+        let i = a.indicators();
+        row.steady = a.is_steady();
+        row.frequency_hz = i.frequency_hz;
+        row.tank_pressure_kpa = i.tank_pressure_gauge_kpa;
+        row.valves_on_avg = i.energized_valves_mean;
+        row.valve_power_w = i.valve_power_w;
+        row.pump_power_w = i.pump_power_w;
+        row.power_w = i.system_power_w;
+        row.energy_mwh_per_cycle = i.energy_mwh_per_cycle;
+        if !a.is_steady() {
+            row.note = Some(format!(
+                "no steady state in the last {} s: {}",
+                exp.window_s,
+                a.reasons()
+                    .iter()
+                    .map(|r| format!("{r:?}"))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            ));
+        }
+    }
+    Ok(RunResult {
+        row,
+        outcome,
+        assessment,
+    })
+}
+
+/// The analysis crate's record of a simulated trace: tank and chamber pressures, valve
+/// commands, pump state and power, and the controller's exact cycle boundaries.
+pub fn record_from_trace(trace: &Trace, system: &System, cycle_ends_s: &[f64]) -> Result<Record, LabError> {
+    let tank = system.layout.tank;
+    let mut b = Record::builder(trace.t_s.clone(), trace.p_abs_pa[tank].clone());
+    for c in &system.layout.chambers {
+        b = b.chamber(trace.node_names[c.sensor].clone(), trace.p_abs_pa[c.sensor].clone());
+    }
+    for (v, name) in trace.valve_names.iter().enumerate() {
+        b = b.valve(name.clone(), trace.command[v].clone());
+    }
+    let (t0, t1) = (
+        trace.t_s.first().copied().unwrap_or(0.0),
+        trace.t_s.last().copied().unwrap_or(0.0),
+    );
+    let starts: Vec<f64> = cycle_ends_s.iter().copied().filter(|t| *t >= t0 && *t <= t1).collect();
+    b = b
+        .pump_on(trace.pump_on.clone())
+        .pump_power_w(trace.pump_power_w.clone())
+        .cycle_starts_s(starts);
+    Ok(b.build()?)
+}
+
+/// The MODEL.md §14 Double Bellows as a [`System`], with the paper's controller settings.
+pub fn reference_system() -> System {
+    let network = airloop_engine::reference::double_bellows_s14();
+    let layout = airloop_engine::reference::double_bellows_layout();
+    System {
+        name: "double_bellows_s14".into(),
+        description: "MODEL.md §14 reference Double Bellows".into(),
+        controller: ControllerSpec {
+            mechanism: Mechanism::Iear,
+            thresholds: Thresholds::from_gauge_kpa(75.0, 10.0, 10.0),
+            pump: Some(PumpHysteresis::paper_default(layout.tank)),
+            stall: StallConfig::default(),
+            phases: None,
+        },
+        network,
+        layout,
+        simulation: Options::default(),
+    }
+}
