@@ -125,7 +125,7 @@ fn controller(system: &System, exp: &Experiment) -> Result<airloop_control::Phas
     };
     ctl.with_pump(spec.pump.clone())
         .map_err(err)?
-        .with_stall(spec.stall.clone())
+        .with_stall(spec.stall)
         .map_err(err)
 }
 
