@@ -252,7 +252,7 @@ pub fn fit_valve_timing(samples: &OpenDegreeSamples, options: TimingFitOptions) 
         });
     }
     let stride = (samples.len() / 20_000).max(1);
-    let n_grid = 40;
+    let n_grid = 30;
     let tau_at = |j: usize| lo * (hi / lo).powf(j as f64 / (n_grid - 1) as f64);
     let mut best = (
         ValveTiming {
@@ -281,9 +281,22 @@ pub fn fit_valve_timing(samples: &OpenDegreeSamples, options: TimingFitOptions) 
         };
         timing_sse(samples, 1, timing)
     };
+    let thinned = |v: [f64; 2]| {
+        let timing = ValveTiming {
+            tau_on_s: v[0].exp().clamp(lo, hi),
+            tau_off_s: v[1].exp().clamp(lo, hi),
+        };
+        timing_sse(samples, stride, timing)
+    };
     let start = [best.0.tau_on_s.ln(), best.0.tau_off_s.ln()];
     let step = (hi / lo).ln() / (n_grid - 1) as f64;
-    let v = nelder_mead_2d(cost, start, step, 1e-7, 400);
+    // Converge on the thinned subset first; the full set then only polishes (few costly passes).
+    let v = nelder_mead_2d(thinned, start, step, 1e-6, 400);
+    let v = if stride > 1 {
+        nelder_mead_2d(cost, v, 0.01, 1e-6, 200)
+    } else {
+        v
+    };
     let timing = ValveTiming {
         tau_on_s: v[0].exp().clamp(lo, hi),
         tau_off_s: v[1].exp().clamp(lo, hi),
