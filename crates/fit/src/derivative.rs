@@ -32,11 +32,12 @@ impl SavitzkyGolay {
     /// Builds the filter; the order must be at least 1 (a slope is wanted) and below the window length.
     pub fn new(config: SgConfig) -> Result<Self, FitError> {
         let SgConfig { half_window, order } = config;
-        if half_window == 0 || half_window > 100_000 {
+        // The end weights cost O(half_window² · order²) to build: cap the window at 4 s of 1 kHz data.
+        if half_window == 0 || half_window > 2_000 {
             return Err(FitError::InvalidParameter {
                 name: "half_window",
                 value: half_window as f64,
-                allowed: "1 ..= 100000 samples",
+                allowed: "1 ..= 2000 samples",
             });
         }
         if order == 0 || order > 10 || order > 2 * half_window {

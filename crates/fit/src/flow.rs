@@ -117,6 +117,15 @@ pub fn flow_samples(tests: &[FlowTest], v_high_m3: f64, options: FlowSampleOptio
     let m = options.sg.half_window;
     let mut out = FlowSamples::default();
     for test in tests {
+        if test.p_low_pa.len() != test.t_s.len() {
+            return Err(FitError::LengthMismatch {
+                what: "flow samples",
+                a: "t_s",
+                len_a: test.t_s.len(),
+                b: "p_low_pa",
+                len_b: test.p_low_pa.len(),
+            });
+        }
         let dpdt = filter.derivative(&test.t_s, &test.p_high_pa)?;
         let hi = filter.smooth(&test.p_high_pa)?;
         let lo = filter.smooth(&test.p_low_pa)?;
@@ -173,6 +182,16 @@ pub struct QuarticFit {
     pub quality: FitQuality,
     /// The box of the data; evaluation outside it is extrapolation.
     pub domain: FlowDomain,
+}
+
+impl QuarticFit {
+    /// `Ψ` with a flag that is false outside the fitted domain (extrapolation, MODEL.md §5).
+    pub fn eval_checked(&self, p_high_pa: f64, p_low_pa: f64) -> (f64, bool) {
+        (
+            self.model.eval(p_high_pa, p_low_pa),
+            self.domain.contains(p_high_pa, p_low_pa),
+        )
+    }
 }
 
 /// Fits `Ψ = (x − y)·g(x, y)` with `g` a full cubic (10 unknowns) and expands it to the 15 S38

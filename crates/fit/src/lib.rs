@@ -65,9 +65,6 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-// `!(x > 0.0)` is deliberate throughout: unlike `x <= 0.0` it also rejects NaN.
-#![allow(clippy::neg_cmp_op_on_partial_ord)]
-
 pub mod derivative;
 pub mod error;
 pub mod flow;

@@ -26,7 +26,6 @@ impl Lsq {
     }
 
     /// Folds one equation `row · θ ≈ y` into the factor. `row` is used as scratch.
-    #[allow(clippy::needless_range_loop)] // rotations pair R's row i with the new row, index by index
     pub(crate) fn add_row(&mut self, row: &mut [f64], mut y: f64) {
         let k = self.k;
         debug_assert_eq!(row.len(), k);

@@ -251,7 +251,31 @@ pub fn fit_valve_timing(samples: &OpenDegreeSamples, options: TimingFitOptions) 
             min: 10,
         });
     }
-    let stride = (samples.len() / 20_000).max(1);
+    let n = samples.len();
+    if samples.t_s.len() != n || samples.pulse_s.len() != n {
+        return Err(FitError::LengthMismatch {
+            what: WHAT,
+            a: "t_s",
+            len_a: samples.t_s.len(),
+            b: "gamma",
+            len_b: n,
+        });
+    }
+    for (input, v) in [
+        ("t_s", &samples.t_s),
+        ("pulse_s", &samples.pulse_s),
+        ("gamma", &samples.gamma),
+    ] {
+        if let Some((index, &value)) = v.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(FitError::NonFinite {
+                what: WHAT,
+                input,
+                index,
+                value,
+            });
+        }
+    }
+    let stride = (n / 20_000).max(1);
     let n_grid = 30;
     let tau_at = |j: usize| lo * (hi / lo).powf(j as f64 / (n_grid - 1) as f64);
     let mut best = (

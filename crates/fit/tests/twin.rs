@@ -209,12 +209,18 @@ const TAU_ON: f64 = 0.2;
 const TAU_OFF: f64 = 0.15;
 
 fn valve_recovery(sigma: f64, tol_s: f64) {
+    valve_recovery_with(60e3, None, sigma, tol_s);
+}
+
+/// `p0` the tank's start (gauge Pa); `supply` the gauge pressure feeding it, or `None` to vent.
+fn valve_recovery_with(p0: f64, supply: Option<f64>, sigma: f64, tol_s: f64) {
     let psi = |hi: f64, lo: f64| iso_flow(C_VALVE, B_TRUE, hi, lo);
     let pulses = [0.05, 0.10, 0.15, 0.20, 0.25];
     let csv = pulse_log_csv(
         V_VALVE_TANK,
         psi,
-        60e3,
+        p0,
+        supply,
         TAU_ON,
         TAU_OFF,
         &pulses,
@@ -226,7 +232,7 @@ fn valve_recovery(sigma: f64, tol_s: f64) {
     let fit = fit_valve_timing(&samples, TimingFitOptions::default()).unwrap();
     let t = fit.timing;
     eprintln!(
-        "valve σ={sigma}: τ_ON {:.5} s, τ_OFF {:.5} s, rms {:.4}",
+        "valve p0={p0} supply={supply:?} σ={sigma}: τ_ON {:.5} s, τ_OFF {:.5} s, rms {:.4}",
         t.tau_on_s, t.tau_off_s, fit.quality.rms
     );
     assert!((t.tau_on_s - TAU_ON).abs() < tol_s, "tau_on {}", t.tau_on_s);
@@ -241,4 +247,10 @@ fn valve_twin_recovers_tau_on_and_tau_off_from_clean_pulses() {
 #[test]
 fn valve_twin_recovers_tau_on_and_tau_off_through_sensor_noise() {
     valve_recovery(SENSOR_SIGMA_PA, 3e-3);
+}
+
+#[test]
+fn valve_twin_recovers_the_timing_from_filling_pulses_too() {
+    // Tank at 0 kPa filled from a 60 kPa supply logged in `p_other_kpa`: flow runs into the tank.
+    valve_recovery_with(0.0, Some(60e3), SENSOR_SIGMA_PA, 3e-3);
 }

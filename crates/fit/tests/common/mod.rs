@@ -161,29 +161,46 @@ pub fn pulse_gamma(tau_on: f64, tau_off: f64, pulse: f64, t: f64) -> f64 {
     }
 }
 
-/// Valve pulse tests: a rigid `v` tank at `p0_gauge` vents to atmosphere through a valve of
-/// full-open flow `psi` and the S40/S41 open degree, recorded from −0.1 s to 1 s at 1 kHz; one
-/// CSV with `test` and `pulse_s` columns.
+/// Valve pulse tests: a rigid `v` tank at `p0_gauge` vents to atmosphere (or, with `supply_gauge`,
+/// is filled from a supply held at that pressure) through a valve of full-open flow `psi` and the
+/// S40/S41 open degree, recorded from −0.1 s to 1 s at 1 kHz; one CSV with `test` and `pulse_s`
+/// columns (and `p_other_kpa` when filling).
+#[allow(clippy::too_many_arguments)]
 pub fn pulse_log_csv(
     v: f64,
     psi: impl Fn(f64, f64) -> f64,
     p0_gauge: f64,
+    supply_gauge: Option<f64>,
     tau_on: f64,
     tau_off: f64,
     pulses: &[f64],
     noise: &mut Noise,
 ) -> String {
-    let mut s = String::from("test,pulse_s,t_s,p_tank_kpa\n");
+    let mut s = String::from(if supply_gauge.is_some() {
+        "test,pulse_s,t_s,p_tank_kpa,p_other_kpa\n"
+    } else {
+        "test,pulse_s,t_s,p_tank_kpa\n"
+    });
     for (k, &pulse) in pulses.iter().enumerate() {
-        let f = |t: f64, p: f64| -RT / v * pulse_gamma(tau_on, tau_off, pulse, t) * psi(p, P_A);
+        let f = |t: f64, p: f64| {
+            let g = pulse_gamma(tau_on, tau_off, pulse, t);
+            match supply_gauge {
+                Some(ps) => RT / v * g * psi(P_A + ps, p),
+                None => -RT / v * g * psi(p, P_A),
+            }
+        };
         // 10 RK4 substeps per sample keep the error at Γ's kinks far below the sensor noise.
         let p = rk4(f, P_A + p0_gauge, -0.1, 1e-3, 1101, 10, |_| false);
         for (i, p) in p.iter().enumerate() {
             let t = -0.1 + i as f64 * 1e-3;
             s.push_str(&format!(
-                "p{k},{pulse},{t:.3},{:.6}\n",
+                "p{k},{pulse},{t:.3},{:.6}",
                 (p - P_A) * 1e-3 + noise.sample() * 1e-3
             ));
+            if let Some(ps) = supply_gauge {
+                s.push_str(&format!(",{:.6}", ps * 1e-3 + noise.sample() * 1e-3));
+            }
+            s.push('\n');
         }
     }
     s
