@@ -1,0 +1,143 @@
+//! Golden results of the shipped systems (MODEL.md §13): calibration targets, and the paper's
+//! trends tested for what the model gives.
+use airloop_config::System;
+use airloop_control::Mechanism;
+use airloop_lab::{Experiment, ResultRow, SweepGrid, run, sweep};
+use airloop_model::flow::Iso6358;
+use airloop_model::{FlowLaw, Node, NodeKind, Passage, Port, Reverse};
+
+fn shipped(name: &str) -> System {
+    airloop_config::load(name).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+fn row(sys: &System, m: Mechanism, p_high_kpa: f64, dp_kpa: f64) -> ResultRow {
+    let exp = Experiment {
+        p_high_pa: p_high_kpa * 1e3,
+        dp_pa: dp_kpa * 1e3,
+        ..Experiment::from_system(sys, m)
+    };
+    let r = run(sys, &exp).unwrap().row;
+    assert!(r.steady, "{m} at {p_high_kpa} kPa is not steady: {:?}", r.note);
+    r
+}
+
+fn within(x: f64, target: f64, rel: f64) -> bool {
+    (x - target).abs() <= rel * target
+}
+
+#[test]
+fn double_bellows_dido_matches_the_paper_at_75_kpa() {
+    let sys = shipped("double_bellows");
+    let r = row(&sys, Mechanism::Dido, 75.0, 10.0);
+    assert!(
+        within(r.frequency_hz, 0.49, 0.10),
+        "f = {} Hz (paper 0.49)",
+        r.frequency_hz
+    );
+    assert!(
+        within(r.energy_mwh_per_cycle, 8.08, 0.10),
+        "e = {} mWh (paper 8.08)",
+        r.energy_mwh_per_cycle
+    );
+}
+
+#[test]
+fn iear_is_faster_and_cheaper_than_dido_at_every_working_pressure() {
+    let sys = shipped("double_bellows");
+    let grid = SweepGrid {
+        mechanisms: vec![Mechanism::Dido, Mechanism::Iear],
+        p_high_pa: (5..=10).map(|k| k as f64 * 10e3).collect(),
+        dp_pa: vec![10e3],
+    };
+    let rows: Vec<ResultRow> = sweep(&sys, &grid, &Experiment::from_system(&sys, Mechanism::Dido), &|| {})
+        .into_iter()
+        .map(|r| r.unwrap())
+        .collect();
+    let (dido, iear) = rows.split_at(6);
+    for (d, i) in dido.iter().zip(iear) {
+        assert!(d.steady && i.steady, "{d:?} {i:?}");
+        assert!(
+            i.frequency_hz > d.frequency_hz,
+            "p_high {}: IEAR {} ≤ DIDO {}",
+            d.p_high_kpa,
+            i.frequency_hz,
+            d.frequency_hz
+        );
+        assert!(
+            i.energy_mwh_per_cycle < d.energy_mwh_per_cycle,
+            "p_high {}: IEAR e not lower",
+            d.p_high_kpa
+        );
+    }
+    for rows in [dido, iear] {
+        for w in rows.windows(2) {
+            assert!(
+                w[1].frequency_hz < w[0].frequency_hz,
+                "{}: f rises from {} to {} kPa",
+                w[0].mechanism,
+                w[0].p_high_kpa,
+                w[1].p_high_kpa
+            );
+        }
+    }
+}
+
+#[test]
+fn iear_beats_dido_for_each_recirculation_stop_difference() {
+    let sys = shipped("double_bellows");
+    let d = row(&sys, Mechanism::Dido, 75.0, 10.0);
+    let mut last_f = f64::INFINITY;
+    for dp in [5.0, 10.0, 15.0] {
+        let i = row(&sys, Mechanism::Iear, 75.0, dp);
+        assert!(
+            i.frequency_hz > d.frequency_hz && i.energy_mwh_per_cycle < d.energy_mwh_per_cycle,
+            "Δp = {dp}"
+        );
+        // A larger Δp stops recirculation earlier: less air is passed on, so the cycle is slower.
+        assert!(i.frequency_hz < last_f, "Δp = {dp}: f = {}", i.frequency_hz);
+        last_f = i.frequency_hz;
+    }
+}
+
+#[test]
+fn a_ten_litre_cylinder_before_the_tank_lowers_the_frequency() {
+    let small = shipped("double_bellows");
+    let mut big = small.clone();
+    // Supplementary Note 14: a 10 L steel cylinder in series between the pump and the 1 L tank.
+    let net = &mut big.network;
+    let tank = big.layout.tank;
+    let cyl = net.nodes.len();
+    let p0 = net.nodes[tank].p0_abs_pa;
+    net.nodes.push(Node {
+        name: "cylinder".into(),
+        kind: NodeKind::Rigid { volume_m3: 10e-3 },
+        p0_abs_pa: p0,
+    });
+    net.pumps[0].outlet = cyl;
+    net.passages.push(Passage {
+        name: "cylinder_to_tank".into(),
+        from: Port::Node(cyl),
+        to: Port::Node(tank),
+        valve: None,
+        forward: FlowLaw::Iso6358(Iso6358::new(1.0e-8, 0.3)),
+        reverse: Reverse::Same,
+    });
+    for m in [Mechanism::Dido, Mechanism::Iear] {
+        let exp = |s: &System| Experiment {
+            options: airloop_engine::Options {
+                duration_s: 400.0,
+                ..s.simulation.clone()
+            },
+            ..Experiment::from_system(s, m)
+        };
+        let a = run(&small, &exp(&small)).unwrap().row;
+        let b = run(&big, &exp(&big)).unwrap().row;
+        assert!(a.steady && b.steady, "{m}: {:?} {:?}", a.note, b.note);
+        assert!(
+            b.frequency_hz < a.frequency_hz,
+            "{m}: 11 L {} Hz vs 1 L {} Hz",
+            b.frequency_hz,
+            a.frequency_hz
+        );
+    }
+}
