@@ -21,7 +21,14 @@ pub use system::{ControllerSpec, System};
 
 /// The shipped systems: `(name, TOML text)`, the default first.
 pub fn embedded() -> &'static [(&'static str, &'static str)] {
-    &[("double_bellows", include_str!("../systems/double_bellows.toml"))]
+    &[
+        ("double_bellows", include_str!("../systems/double_bellows.toml")),
+        ("triple_bellows", include_str!("../systems/triple_bellows.toml")),
+        ("fabric_finger", include_str!("../systems/fabric_finger.toml")),
+        ("silicone_actuator", include_str!("../systems/silicone_actuator.toml")),
+        ("quadruped", include_str!("../systems/quadruped.toml")),
+        ("double_bellows_eear", include_str!("../systems/double_bellows_eear.toml")),
+    ]
 }
 
 /// Parses a system file's text; `file_label` names it in error messages.
