@@ -11,12 +11,14 @@
 #![doc = include_str!("../SCHEMA.md")]
 
 mod error;
+mod output;
 mod raw;
 mod resolve;
 mod system;
 pub mod units;
 
 pub use error::{ConfigError, ErrorKind};
+pub use output::{resolved_json, resolved_toml};
 pub use system::{ControllerSpec, System};
 
 /// The shipped systems: `(name, TOML text)`, the default first.
@@ -27,7 +29,10 @@ pub fn embedded() -> &'static [(&'static str, &'static str)] {
         ("fabric_finger", include_str!("../systems/fabric_finger.toml")),
         ("silicone_actuator", include_str!("../systems/silicone_actuator.toml")),
         ("quadruped", include_str!("../systems/quadruped.toml")),
-        ("double_bellows_eear", include_str!("../systems/double_bellows_eear.toml")),
+        (
+            "double_bellows_eear",
+            include_str!("../systems/double_bellows_eear.toml"),
+        ),
     ]
 }
 

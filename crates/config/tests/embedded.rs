@@ -13,7 +13,11 @@ fn expected_mechanisms(name: &str) -> &'static [Mechanism] {
 
 #[test]
 fn every_embedded_system_loads_validates_and_builds_its_controllers() {
-    assert_eq!(airloop_config::embedded()[0].0, "double_bellows", "the default comes first");
+    assert_eq!(
+        airloop_config::embedded()[0].0,
+        "double_bellows",
+        "the default comes first"
+    );
     for (name, _) in airloop_config::embedded() {
         let sys = airloop_config::load(name).unwrap_or_else(|e| panic!("{e}"));
         assert_eq!(&sys.name, name);
@@ -60,7 +64,10 @@ fn eear_buffer_feeds_the_pump_and_takes_air_from_atmosphere_only_inwards() {
     assert_eq!(net.pumps[0].inlet, Port::Node(buffer));
     assert_eq!(sys.layout.buffer, Some(buffer));
     let check = net.passages.iter().find(|p| p.name == "check").unwrap();
-    assert_eq!((check.from, check.to, check.valve), (Port::Atmosphere, Port::Node(buffer), None));
+    assert_eq!(
+        (check.from, check.to, check.valve),
+        (Port::Atmosphere, Port::Node(buffer), None)
+    );
     assert_eq!(check.reverse, Reverse::Blocked);
     // The outlets to atmosphere remain for EEAR's fallback.
     assert!(sys.layout.chambers.iter().all(|c| c.buffer_outlet.is_some()));
@@ -72,7 +79,9 @@ fn eear_buffer_feeds_the_pump_and_takes_air_from_atmosphere_only_inwards() {
 fn fabric_finger_chambers_squeeze_each_other() {
     use airloop_model::VolumeModel;
     let sys = airloop_config::load("fabric_finger").unwrap();
-    let VolumeModel::Linear(m) = &sys.network.actuators[0].model else { panic!() };
+    let VolumeModel::Linear(m) = &sys.network.actuators[0].model else {
+        panic!()
+    };
     assert_eq!(m.v0_m3, vec![60e-6, 60e-6]);
     assert_eq!(m.compliance_m3_per_pa, vec![0.2e-9, -0.05e-9, -0.05e-9, 0.2e-9]);
 }
