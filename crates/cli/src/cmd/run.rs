@@ -1,0 +1,118 @@
+//! `airloop run SYSTEM`.
+
+use std::path::{Path, PathBuf};
+
+use airloop_control::Mechanism;
+use clap::Args;
+
+use super::{Result, RunSettings, checked_mechanisms, experiment, label, num, parse_mechanism, print_json};
+use crate::figures::write_run_plots;
+use crate::plot::Format;
+use crate::systems;
+use crate::trace_csv;
+use crate::units::{self, kpa};
+
+const EXAMPLES: &str = "\
+Examples:
+  airloop run double_bellows
+  airloop run double_bellows --mechanism iear --p-high 75kPa --p-low 10kPa --dp 10kPa --duration 60s
+  airloop run double_bellows --mechanism dido --trace dido.csv --plot dido.png
+  airloop run double_bellows --events --json
+
+--plot FILE.svg writes the pressure traces to FILE.svg and the valve timing chart to
+FILE-valves.svg. The --trace CSV can be read back by `airloop analyze`.";
+
+#[derive(Args, Debug)]
+#[command(after_help = EXAMPLES)]
+pub struct RunArgs {
+    /// System: an embedded name (see `airloop systems`) or a system file
+    pub system: String,
+    /// Mechanism: dido, iear, eear, iear+eear [default: the system's]
+    #[arg(long, value_parser = parse_mechanism)]
+    pub mechanism: Option<Mechanism>,
+    /// Inflation threshold p_high, gauge (Pa, kPa, bar) [default: the system's]
+    #[arg(long, value_name = "P", value_parser = units::pressure_pa)]
+    pub p_high: Option<f64>,
+    /// IEAR recirculation stops when the chambers differ by Δp (Pa, kPa, bar) [default: the system's]
+    #[arg(long, value_name = "P", value_parser = units::pressure_pa)]
+    pub dp: Option<f64>,
+    #[command(flatten)]
+    pub settings: RunSettings,
+    /// Write the whole trace (pressures, valve commands and Γ, pump) to a CSV file
+    #[arg(long, value_name = "FILE.csv")]
+    pub trace: Option<PathBuf>,
+    /// Plot pressures to this file (.svg or .png) and the valve chart beside it
+    #[arg(long, value_name = "FILE.svg")]
+    pub plot: Option<PathBuf>,
+}
+
+/// `dir/stem-valves.ext` beside `plot`.
+fn valves_path(plot: &Path) -> PathBuf {
+    let stem = plot
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let ext = plot
+        .extension()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    plot.with_file_name(format!("{stem}-valves.{ext}"))
+}
+
+pub fn run(args: &RunArgs, json: bool) -> Result<()> {
+    // Output paths are checked before a minute of simulation, not after.
+    if let Some(t) = &args.trace {
+        trace_csv::check_path(t)?;
+    }
+    if let Some(p) = &args.plot {
+        Format::of(p)?;
+    }
+    let system = systems::load(&args.system)?;
+    let mechanism = args.mechanism.unwrap_or(system.controller.mechanism);
+    checked_mechanisms(&system, &[mechanism])?;
+    let mut exp = experiment(&system, mechanism, args.p_high, args.dp, &args.settings)?;
+    exp.full_trace = args.trace.is_some() || args.plot.is_some();
+    let result = airloop_lab::run(&system, &exp)?;
+    let mut written = Vec::new();
+    if let (Some(path), Some(trace)) = (&args.trace, &result.outcome.trace) {
+        trace_csv::write(path, trace, system.network.air.p_atm_pa)?;
+        written.push(path.clone());
+    }
+    if let Some(plot) = &args.plot {
+        let valves = valves_path(plot);
+        written.extend(write_run_plots(&system, &[&result], plot, |_| valves.clone())?);
+    }
+    let r = &result.row;
+    if json {
+        print_json(&args.system, std::slice::from_ref(r))?;
+        for w in &written {
+            eprintln!("wrote {}", w.display());
+        }
+        return Ok(());
+    }
+    let dp = r.dp_kpa.map(|d| format!(", Δp = {d} kPa")).unwrap_or_default();
+    println!(
+        "{} on {}: p_high = {} kPa, p_low = {} kPa{dp}, {} s, {} cycles",
+        label(&r.mechanism),
+        system.name,
+        kpa(exp.p_high_pa),
+        kpa(exp.p_low_pa),
+        exp.options.duration_s,
+        r.cycles
+    );
+    println!("  steady state        {}", if r.steady { "yes" } else { "no" });
+    println!("  frequency f         {} Hz", num(r.frequency_hz, 3));
+    println!("  tank pressure       {} kPa (gauge)", num(r.tank_pressure_kpa, 1));
+    println!("  valves on (mean N)  {}", num(r.valves_on_avg, 3));
+    println!("  valve power         {} W", num(r.valve_power_w, 2));
+    println!("  pump power          {} W", num(r.pump_power_w, 2));
+    println!("  system power P      {} W", num(r.power_w, 2));
+    println!("  energy per cycle e  {} mWh/cycle", num(r.energy_mwh_per_cycle, 2));
+    if let Some(n) = &r.note {
+        println!("  note: {n}");
+    }
+    for w in &written {
+        println!("wrote {}", w.display());
+    }
+    Ok(())
+}
