@@ -11,8 +11,11 @@
 //! | flow function `Ψ(p_high, p_low)`: constrained quartic and ISO 6358 | [`flow`] | S37, S38 |
 //! | valve open degree `Γ(t)`, `τ_ON`, `τ_OFF` | [`valve`] | S39–S41 |
 //! | TOML snippets of the results | [`snippet`] | |
+//! | virtual rig: the bench procedures simulated with the engine, as logs | [`rig`] | S35, S37, S39–S41 |
+//! | calibration of network parameters against a measured trace (Levenberg–Marquardt) | [`calibrate`] | |
 //!
-//! The crate depends on no other airloop crate: results are plain structs. Inside, everything is
+//! The fits depend on no other airloop crate: results are plain structs. Only [`rig`] and
+//! [`calibrate`] use the model and the engine. Inside, everything is
 //! SI with absolute pressure (Pa, m³, kg/s, s, W); logs and snippets use gauge kPa. The mass-flow
 //! convention of the seed's `ξ` is `R_s·T` ([`units::R_S_T`]): `Q = V/(R_s T)·dp/dt` in kg/s.
 //!
@@ -65,16 +68,21 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
+pub mod calibrate;
 pub mod derivative;
 pub mod error;
 pub mod flow;
 pub mod log;
 mod lsq;
 pub mod pump;
+pub mod rig;
 pub mod snippet;
 pub mod units;
 pub mod valve;
 
+pub use calibrate::{
+    CalibrateError, CalibrateOptions, CalibrationResult, FittedParam, FreeParam, MeasuredNode, MeasuredTrace, calibrate,
+};
 pub use derivative::{SavitzkyGolay, SgConfig};
 pub use error::{FitError, LogError};
 pub use flow::{
@@ -90,6 +98,7 @@ pub use pump::{
     CurveFit, LinearPumpFlow, LinearPumpPower, Polynomial, PumpFitOptions, PumpFlowFit, PumpPowerFit, PumpSamples,
     fit_pump_flow, fit_pump_log, fit_pump_power, pump_flow_samples,
 };
+pub use rig::{RigError, RigLog, SensorNoise};
 pub use snippet::{PumpFlowCurve, PumpPowerCurve, iso6358_snippet, pump_snippet, quartic_snippet, valve_snippet};
 pub use valve::{
     OpenDegreeOptions, OpenDegreeSamples, TimingFitOptions, ValveTiming, ValveTimingFit, fit_valve_timing,
