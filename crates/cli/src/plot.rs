@@ -104,7 +104,9 @@ fn err(e: impl std::fmt::Display) -> String {
 /// Every `k`-th sample so that at most [`MAX_POINTS`] remain, the last one always kept.
 fn thin(n: usize) -> impl Iterator<Item = usize> {
     let k = n.div_ceil(MAX_POINTS).max(1);
-    (0..n).step_by(k).chain((n > 0 && !(n - 1).is_multiple_of(k)).then_some(n - 1))
+    (0..n)
+        .step_by(k)
+        .chain((n > 0 && !(n - 1).is_multiple_of(k)).then_some(n - 1))
 }
 
 fn range_with_margin(lo: f64, hi: f64, rel: f64) -> (f64, f64) {

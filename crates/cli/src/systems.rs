@@ -1,8 +1,5 @@
-//! Where a SYSTEM argument comes from: an embedded name or a path to a TOML file.
-//!
-//! The config crate (`airloop_config::load`, `embedded`) is being written alongside this
-//! one; until it lands, the only system is the lab's MODEL.md §14 reference, under the name
-//! `double_bellows`. Switching to the config crate is the body of [`load`] and [`embedded`].
+//! Where a SYSTEM argument comes from: a path to a TOML system file, or the name of a system
+//! embedded in the config crate (`airloop systems` lists them).
 
 use airloop_config::System;
 
@@ -15,32 +12,20 @@ pub struct Embedded {
     pub description: String,
 }
 
-/// The systems shipped inside the binary.
+/// The systems shipped inside the binary, the default first.
 pub fn embedded() -> Vec<Embedded> {
-    let s = airloop_lab::reference_system();
-    vec![Embedded {
-        name: DEFAULT_SYSTEM.into(),
-        description: s.description,
-    }]
+    airloop_config::embedded()
+        .iter()
+        .map(|(name, text)| Embedded {
+            name: name.to_string(),
+            description: airloop_config::parse(text, name)
+                .map(|s| s.description)
+                .unwrap_or_else(|e| format!("(does not load: {e})")),
+        })
+        .collect()
 }
 
-/// Loads SYSTEM: an embedded name, else a path to a system file.
+/// Loads SYSTEM: a file if one exists at that path, else an embedded name.
 pub fn load(name_or_path: &str) -> Result<System, String> {
-    if name_or_path == DEFAULT_SYSTEM {
-        let mut s = airloop_lab::reference_system();
-        s.name = DEFAULT_SYSTEM.into();
-        return Ok(s);
-    }
-    let names: Vec<String> = embedded().into_iter().map(|e| e.name).collect();
-    if std::path::Path::new(name_or_path).exists() {
-        return Err(format!(
-            "system file '{name_or_path}': reading system files needs the config crate's loader, \
-             which this build does not have yet; use an embedded system ({})",
-            names.join(", ")
-        ));
-    }
-    Err(format!(
-        "unknown system '{name_or_path}': not an embedded system ({}) and no such file",
-        names.join(", ")
-    ))
+    airloop_config::load(name_or_path).map_err(|e| e.to_string())
 }

@@ -2,118 +2,32 @@
 //! ranges `50kPa..100kPa:10kPa` and lists `5kPa,10kPa`. Everything is returned in SI (Pa, s,
 //! W); pressures stay as the user wrote them (gauge, as in the paper).
 //!
-//! Kept here, not in the config crate, only until `airloop_config::units` lands; the parsers
-//! are the clap value parsers of the CLI, so their error text is what a user reads.
+//! Single quantities are read by the config crate's `units` (the same units as system files);
+//! ranges and lists are the command line's own. These are clap value parsers, so their error
+//! text is what a user reads.
 
 /// Largest number of points a range may expand to: a typo in the step (`1Pa`) should fail
 /// loudly instead of queueing millions of runs.
 pub const MAX_RANGE_POINTS: usize = 10_000;
 
-struct Unit {
-    names: &'static [&'static str],
-    /// SI value of one unit.
-    scale: f64,
-}
+use airloop_config::units as cfg;
 
-const PRESSURE: &[Unit] = &[
-    Unit {
-        names: &["pa"],
-        scale: 1.0,
-    },
-    Unit {
-        names: &["kpa"],
-        scale: 1e3,
-    },
-    Unit {
-        names: &["mpa"],
-        scale: 1e6,
-    },
-    Unit {
-        names: &["mbar"],
-        scale: 1e2,
-    },
-    Unit {
-        names: &["bar"],
-        scale: 1e5,
-    },
-];
-const TIME: &[Unit] = &[
-    Unit {
-        names: &["s", "sec"],
-        scale: 1.0,
-    },
-    Unit {
-        names: &["ms"],
-        scale: 1e-3,
-    },
-    Unit {
-        names: &["min"],
-        scale: 60.0,
-    },
-];
-const POWER: &[Unit] = &[
-    Unit {
-        names: &["w"],
-        scale: 1.0,
-    },
-    Unit {
-        names: &["mw"],
-        scale: 1e-3,
-    },
-];
+/// Atmosphere for `abs` pressures given on the command line (MODEL.md §2).
+const P_ATM_PA: f64 = 101_325.0;
 
-fn quantity(text: &str, what: &str, units: &[Unit], allowed: &str) -> Result<f64, String> {
-    let t = text.trim();
-    let split = t
-        .find(|c: char| !(c.is_ascii_digit() || matches!(c, '.' | '-' | '+' | 'e' | 'E')))
-        .unwrap_or(t.len());
-    // An exponent `e` directly before a unit letter would be eaten by the number: back off
-    // to the last digit so `5e3Pa` and `10 s` both split right.
-    let (mut num, mut unit) = t.split_at(split);
-    while num.ends_with(['e', 'E']) {
-        let cut = num.len() - 1;
-        (num, unit) = t.split_at(cut);
-    }
-    let unit = unit.trim();
-    let value: f64 = num.parse().map_err(|_| {
-        format!(
-            "'{text}' is not a {what}: expected a number with a unit ({allowed}), e.g. {}",
-            example(what)
-        )
-    })?;
-    if unit.is_empty() {
-        return Err(format!(
-            "'{text}' has no unit: write the {what} with one of {allowed}, e.g. {}",
-            example(what)
-        ));
-    }
-    let u = units
-        .iter()
-        .find(|u| u.names.iter().any(|n| n.eq_ignore_ascii_case(unit)))
-        .ok_or_else(|| format!("'{text}': unknown {what} unit '{unit}'; allowed: {allowed}"))?;
-    let si = value * u.scale;
-    if !si.is_finite() {
-        return Err(format!("'{text}' is not a finite {what}"));
-    }
-    Ok(si)
-}
-
-fn example(what: &str) -> &'static str {
-    match what {
-        "pressure" => "75kPa",
-        "duration" => "60s",
-        _ => "2.5W",
-    }
-}
-
-/// A gauge pressure, Pa: `75kPa`, `0.75bar`, `75000Pa`, `750mbar`.
+/// A gauge pressure, Pa: `75kPa`, `0.75bar`, `75000Pa`; `176kPa abs` is converted to gauge.
 pub fn pressure_pa(text: &str) -> Result<f64, String> {
-    quantity(text, "pressure", PRESSURE, "Pa, kPa, MPa, mbar, bar")
+    cfg::pressure_gauge(text.trim(), P_ATM_PA).map_err(|e| e.to_string())
+}
+
+/// A pressure difference, Pa (Δp): `10kPa`.
+pub fn pressure_difference_pa(text: &str) -> Result<f64, String> {
+    cfg::pressure_difference(text.trim()).map_err(|e| e.to_string())
 }
 
 /// A duration, s: `60s`, `500ms`, `2min`. Must be positive.
 pub fn duration_s(text: &str) -> Result<f64, String> {
-    let s = quantity(text, "duration", TIME, "s, ms, min")?;
+    let s = cfg::time(text.trim()).map_err(|e| e.to_string())?;
     if s <= 0.0 {
         return Err(format!("duration '{text}' must be positive"));
     }
@@ -122,7 +36,7 @@ pub fn duration_s(text: &str) -> Result<f64, String> {
 
 /// An electric power, W: `2.5W`, `500mW`. Must not be negative.
 pub fn power_w(text: &str) -> Result<f64, String> {
-    let w = quantity(text, "power", POWER, "W, mW")?;
+    let w = cfg::power(text.trim()).map_err(|e| e.to_string())?;
     if w < 0.0 {
         return Err(format!("power '{text}' must not be negative"));
     }
@@ -189,11 +103,11 @@ mod tests {
     #[test]
     fn a_bare_number_or_unknown_unit_is_refused_with_the_allowed_units() {
         let e = pressure_pa("75").unwrap_err();
-        assert!(e.contains("no unit") && e.contains("kPa"), "{e}");
-        let e = pressure_pa("75psi").unwrap_err();
-        assert!(e.contains("'psi'") && e.contains("bar"), "{e}");
+        assert!(e.contains("unit is missing") && e.contains("kPa"), "{e}");
+        let e = pressure_pa("75psix").unwrap_err();
+        assert!(e.contains("psix") && e.contains("bar"), "{e}");
         let e = pressure_pa("fastkPa").unwrap_err();
-        assert!(e.contains("not a pressure"), "{e}");
+        assert!(e.contains("not a valid pressure"), "{e}");
     }
 
     #[test]

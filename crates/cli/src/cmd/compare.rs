@@ -36,7 +36,7 @@ pub struct CompareArgs {
     #[arg(long, value_name = "P", value_parser = units::pressure_pa)]
     pub p_high: Option<f64>,
     /// IEAR recirculation stops when the chambers differ by Δp (Pa, kPa, bar) [default: the system's]
-    #[arg(long, value_name = "P", value_parser = units::pressure_pa)]
+    #[arg(long, value_name = "P", value_parser = units::pressure_difference_pa)]
     pub dp: Option<f64>,
     #[command(flatten)]
     pub settings: RunSettings,

@@ -1,6 +1,5 @@
 //! `airloop systems` and `airloop show SYSTEM [--resolved] [--json]`.
 
-use airloop_config::System;
 use airloop_lab::mechanisms_of;
 use clap::Args;
 
@@ -43,13 +42,12 @@ pub fn systems(json: bool) -> Result<()> {
 pub fn run(args: &ShowArgs, json: bool) -> Result<()> {
     let system = systems::load(&args.system)?;
     if args.resolved {
-        let v = resolved_value(&system);
         let text = if json {
-            serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?
+            airloop_config::resolved_json(&system)
         } else {
-            toml::to_string_pretty(&without_nulls(v)).map_err(|e| format!("cannot write TOML: {e}"))?
+            airloop_config::resolved_toml(&system)
         };
-        println!("{text}");
+        println!("{}", text.trim_end());
         return Ok(());
     }
     let s = &system;
@@ -94,43 +92,4 @@ pub fn run(args: &ShowArgs, json: bool) -> Result<()> {
     println!("  run         {} s, {:?}", s.simulation.duration_s, s.simulation.mode);
     println!("(`airloop show {} --resolved` prints every parameter)", args.system);
     Ok(())
-}
-
-/// The resolved model as a JSON value: network and run options (serde), controller settings.
-///
-/// Stands in for the config crate's `resolved_toml` / `resolved_json` until they land.
-fn resolved_value(s: &System) -> serde_json::Value {
-    let th = &s.controller.thresholds;
-    serde_json::json!({
-        "name": s.name,
-        "description": s.description,
-        "controller": {
-            "mechanism": s.controller.mechanism.as_str(),
-            "p_high_abs_pa": th.p_high_pa,
-            "p_low_abs_pa": th.p_low_pa,
-            "dp_recirc_pa": th.dp_recirc_pa,
-            "dp_buffer_stall_pa": th.dp_buffer_stall_pa,
-            "pump": format!("{:?}", s.controller.pump),
-            "stall": format!("{:?}", s.controller.stall),
-            "custom_phases": s.controller.phases.is_some(),
-        },
-        "layout": format!("{:?}", s.layout),
-        "network": serde_json::to_value(&s.network).unwrap_or(serde_json::Value::Null),
-        "simulation": serde_json::to_value(&s.simulation).unwrap_or(serde_json::Value::Null),
-    })
-}
-
-/// TOML has no null: drop such keys (an absent key reads as "none").
-fn without_nulls(v: serde_json::Value) -> serde_json::Value {
-    use serde_json::Value;
-    match v {
-        Value::Object(m) => Value::Object(
-            m.into_iter()
-                .filter(|(_, v)| !v.is_null())
-                .map(|(k, v)| (k, without_nulls(v)))
-                .collect(),
-        ),
-        Value::Array(a) => Value::Array(a.into_iter().filter(|v| !v.is_null()).map(without_nulls).collect()),
-        other => other,
-    }
 }
