@@ -9,19 +9,28 @@ fn double_bellows_toml_resolves_to_the_hand_built_s14_network() {
     let sys = airloop_config::load("double_bellows").unwrap();
     let mut net = sys.network.clone();
     let reference = double_bellows_s14();
-    // Powers are the calibration engineer's to set: compare them apart, with the
-    // placeholders of the file (2 W per valve, 6 W + 2 W per 100 kPa).
+    // The calibrated numbers differ from §14 by design (2.5 W per valve, a 2.75 L/min pump
+    // drawing 8.2 W + 4 W per 100 kPa): compare them apart, then everything else exactly.
     for v in &net.valves {
-        assert_eq!(v.power_w, 2.0, "valve {}", v.name);
+        assert_eq!(v.power_w, 2.5, "valve {}", v.name);
     }
     match &net.pumps[0].power {
         Curve::Polynomial { coefficients } => {
             assert_eq!(coefficients.len(), 2);
-            assert_eq!(coefficients[0], 6.0);
-            assert!((coefficients[1] - 2e-5).abs() < 1e-18);
+            assert_eq!(coefficients[0], 8.2);
+            assert!((coefficients[1] - 4e-5).abs() < 1e-18);
         }
         other => panic!("pump power {other:?}"),
     }
+    match &net.pumps[0].flow {
+        Curve::Linear { at_zero, zero_at_pa } => {
+            let rho_n = net.air.rho_normal();
+            assert!((at_zero - rho_n * 2.75e-3 / 60.0).abs() < 1e-15);
+            assert_eq!(*zero_at_pa, 200e3);
+        }
+        other => panic!("pump flow {other:?}"),
+    }
+    net.pumps[0].flow = reference.pumps[0].flow.clone();
     for (v, r) in net.valves.iter_mut().zip(&reference.valves) {
         v.power_w = r.power_w;
     }

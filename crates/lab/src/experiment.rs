@@ -137,8 +137,8 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         opts.record_hz = Some(exp.indicator_rate_hz);
     }
     if !exp.full_trace {
-        // One extra second so the first cycle of the window starts inside the record.
-        opts.record_from_s = (opts.duration_s - exp.window_s - 5.0).max(0.0);
+        // Margin for whole slow cycles (several seconds each at high p_high) before the window.
+        opts.record_from_s = (opts.duration_s - 1.5 * exp.window_s - 10.0).max(0.0);
     }
     let outcome = simulate(&system.network, &mut ctl, &opts)?;
     let recirc = exp.mechanism.recirculates();
