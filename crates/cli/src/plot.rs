@@ -387,7 +387,9 @@ impl Figure for CurveFigure {
             (a.min(*y), b.max(*y))
         });
         let (x0, x1) = range_with_margin(xl, xh, 0.05);
+        // f and e are positive: the axis starts at 0 so ratios between curves read true.
         let (y0, y1) = range_with_margin(yl.min(0.0), yh, 0.08);
+        let y0 = if yl >= 0.0 { 0.0 } else { y0 };
         let mut chart = ChartBuilder::on(root)
             .caption(&self.title, (FONT, 20))
             .margin(12)
@@ -400,6 +402,7 @@ impl Figure for CurveFigure {
             .configure_mesh()
             .x_desc(&self.x_desc)
             .y_desc(&self.y_desc)
+            .x_label_formatter(&|v| format!("{v:.0}"))
             .label_style((FONT, 14))
             .axis_desc_style((FONT, 15))
             .light_line_style(RGBColor(235, 235, 235))

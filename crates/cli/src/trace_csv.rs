@@ -23,7 +23,7 @@ pub fn check_path(path: &Path) -> Result<(), String> {
 }
 
 /// Columns: `t_s`, `p_<node>_kpa` (gauge), `valve_<name>` (command 0/1), `gamma_<name>`
-/// (open degree), `pump` (0/1), `pump_power_w`, `valve_power_w`.
+/// (open degree), `pump` (0/1), `pump_power_w`, `valves_power_w` (all valves; not `valve_…`, which a log reader takes for a valve command).
 pub fn write(path: &Path, trace: &Trace, p_atm_pa: f64) -> Result<(), String> {
     check_path(path)?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -43,7 +43,7 @@ pub fn write(path: &Path, trace: &Trace, p_atm_pa: f64) -> Result<(), String> {
         header.push("pump_power_w".into());
     }
     if !trace.valve_power_w.is_empty() {
-        header.push("valve_power_w".into());
+        header.push("valves_power_w".into());
     }
     w.write_record(&header).map_err(fail)?;
     let mut row: Vec<String> = Vec::with_capacity(header.len());

@@ -93,7 +93,14 @@ mod tests {
     #[test]
     fn pressures_in_each_unit_agree() {
         for t in [
-            "75kPa", "75 kPa", "0.75bar", "75000Pa", "750mbar", "0.075MPa", "7.5e4Pa", "176.325kPa abs",
+            "75kPa",
+            "75 kPa",
+            "0.75bar",
+            "75000Pa",
+            "750mbar",
+            "0.075MPa",
+            "7.5e4Pa",
+            "176.325kPa abs",
         ] {
             let p = pressure_pa(t).unwrap();
             assert!((p - 75e3).abs() < 1e-6, "{t} gave {p}");
