@@ -90,9 +90,9 @@ pub fn run(args: &CompareArgs, json: bool) -> Result<()> {
         }
         return Ok(());
     }
+    println!("{name}: {}", system.description);
     println!(
-        "{name}: {}  p_high = {} kPa, p_low = {} kPa, Δp = {} kPa (IEAR), {} s per run, indicators over the last {} s",
-        system.description,
+        "p_high = {} kPa, p_low = {} kPa, Δp = {} kPa (IEAR); {} s per run, indicators over the last {} s",
         kpa(base.p_high_pa),
         kpa(base.p_low_pa),
         kpa(base.dp_pa),
