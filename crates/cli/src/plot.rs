@@ -13,7 +13,7 @@ use plotters::prelude::*;
 const FONT: &str = "sans-serif";
 
 /// Colours of successive series: tank black, then chambers, then the rest.
-const COLORS: [RGBColor; 8] = [
+const COLORS: [RGBColor; 13] = [
     RGBColor(0, 0, 0),
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -22,10 +22,20 @@ const COLORS: [RGBColor; 8] = [
     RGBColor(148, 103, 189),
     RGBColor(140, 86, 75),
     RGBColor(23, 190, 207),
+    RGBColor(227, 119, 194),
+    RGBColor(188, 189, 34),
+    RGBColor(127, 127, 127),
+    RGBColor(174, 199, 232),
+    RGBColor(255, 152, 150),
 ];
 
+/// Black only for series 0 (the tank); the others cycle through the colours.
 fn color(i: usize) -> RGBColor {
-    COLORS[i % COLORS.len()]
+    if i == 0 {
+        COLORS[0]
+    } else {
+        COLORS[1 + (i - 1) % (COLORS.len() - 1)]
+    }
 }
 
 /// Most points drawn per line: a 1 kHz trace over many seconds would make SVGs of megabytes
@@ -182,7 +192,17 @@ pub struct PressureFigure {
 
 impl Figure for PressureFigure {
     fn size(&self) -> (u32, u32) {
-        (1000 + LEGEND_W, 60 + 300 * self.panels.len().max(1) as u32)
+        // Each panel is tall enough for its legend (a quadruped has 12 chambers).
+        let entries = self
+            .panels
+            .iter()
+            .map(|p| p.lines.len() + p.levels.len())
+            .max()
+            .unwrap_or(0) as u32;
+        (
+            1000 + LEGEND_W,
+            60 + 300.max(110 + 20 * entries) * self.panels.len().max(1) as u32,
+        )
     }
 
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>

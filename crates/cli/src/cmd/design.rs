@@ -110,12 +110,12 @@ pub fn run(args: &DesignArgs, json: bool) -> Result<()> {
     );
     println!();
     println!(
-        "{:<9} {:>7} {:>8} {:>6} {:>7} {:>8} {:>12}  {:<15} {:<15}",
+        "{:<9} {:>7} {:>8} {:>6} {:>7} {:>8} {:>12}  {:<15} {}",
         "strategy", "inlets", "outlets", "links", "valves", "buffers", "valve equiv.", "pumps", "air tanks"
     );
     for c in &table {
         println!(
-            "{:<9} {:>7} {:>8} {:>6} {:>7} {:>8} {:>12}  {:<15} {:<15}",
+            "{:<9} {:>7} {:>8} {:>6} {:>7} {:>8} {:>12}  {:<15} {}",
             c.strategy,
             c.inlet_valves,
             c.outlet_valves,
