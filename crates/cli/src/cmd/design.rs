@@ -110,8 +110,8 @@ pub fn run(args: &DesignArgs, json: bool) -> Result<()> {
     );
     println!();
     println!(
-        "{:<9} {:>7} {:>8} {:>6} {:>7} {:>8} {:>12}  {:<15} {}",
-        "strategy", "inlets", "outlets", "links", "valves", "buffers", "valve equiv.", "pumps", "air tanks"
+        "{:<9} {:>7} {:>8} {:>6} {:>7} {:>8} {:>12}  {:<15} air tanks",
+        "strategy", "inlets", "outlets", "links", "valves", "buffers", "valve equiv.", "pumps"
     );
     for c in &table {
         println!(
