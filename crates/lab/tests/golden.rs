@@ -141,3 +141,71 @@ fn a_ten_litre_cylinder_before_the_tank_lowers_the_frequency() {
         );
     }
 }
+
+#[test]
+fn fabric_finger_dido_matches_the_paper_and_iear_is_predicted_faster() {
+    let sys = shipped("fabric_finger");
+    let d = row(&sys, Mechanism::Dido, 75.0, 10.0);
+    assert!(
+        within(d.frequency_hz, 0.33, 0.10),
+        "f = {} Hz (paper 0.33)",
+        d.frequency_hz
+    );
+    assert!(
+        within(d.energy_mwh_per_cycle, 11.70, 0.10),
+        "e = {} mWh (paper 11.70)",
+        d.energy_mwh_per_cycle
+    );
+    // Not tuned toward the paper (+87.9 % f, −48.8 % e): the model predicts +59 %, −36 %.
+    let i = row(&sys, Mechanism::Iear, 75.0, 10.0);
+    let df = i.frequency_hz / d.frequency_hz - 1.0;
+    let de = i.energy_mwh_per_cycle / d.energy_mwh_per_cycle - 1.0;
+    assert!((0.4..0.8).contains(&df), "IEAR frequency change {df}");
+    assert!((-0.5..-0.2).contains(&de), "IEAR energy change {de}");
+    // System power is nearly the same for both, as the paper found (≈13–14 W).
+    assert!((i.power_w - d.power_w).abs() < 0.05 * d.power_w);
+}
+
+/// Supplementary Note 9 found (i) IEAR better than EEAR, (ii) EEAR worse than DIDO at low
+/// pressure, (iii) IEAR+EEAR better than IEAR at high pressure. The model reproduces (i) and
+/// (iii) but not (ii): see docs/findings/eear.md for why. This test pins what the model gives.
+#[test]
+fn eear_comparison_is_what_the_model_gives() {
+    let sys = shipped("double_bellows_eear");
+    let at = |m, p| row(&sys, m, p, 10.0);
+    for p in [50.0, 100.0] {
+        assert!(
+            at(Mechanism::Iear, p).frequency_hz > at(Mechanism::Eear, p).frequency_hz,
+            "(i) at {p} kPa"
+        );
+    }
+    let (d, e) = (at(Mechanism::Dido, 50.0), at(Mechanism::Eear, 50.0));
+    assert!(
+        e.frequency_hz > d.frequency_hz,
+        "(ii) disagrees with the paper: EEAR {} vs DIDO {}",
+        e.frequency_hz,
+        d.frequency_hz
+    );
+    let (i, ie) = (at(Mechanism::Iear, 100.0), at(Mechanism::IearEear, 100.0));
+    assert!(
+        ie.frequency_hz > i.frequency_hz && ie.energy_mwh_per_cycle < i.energy_mwh_per_cycle,
+        "(iii) at 100 kPa"
+    );
+}
+
+#[test]
+fn a_working_pressure_the_tank_cannot_reach_is_reported_as_a_stall() {
+    let sys = shipped("double_bellows");
+    // The pump stops at 125 kPa: a chamber can never reach 150 kPa.
+    let exp = Experiment {
+        p_high_pa: 150e3,
+        ..Experiment::from_system(&sys, Mechanism::Dido)
+    };
+    let r = run(&sys, &exp).unwrap();
+    let stall = r.stall().expect("the unreachable phase is detected");
+    assert!(stall.unmet_text.contains("≥ 150.0 kPa"), "{}", stall.unmet_text);
+    assert!(stall.t_s < exp.options.duration_s, "reported before the end");
+    assert!(!r.row.steady && r.row.note.as_deref().unwrap_or("").contains("stalled"));
+    let tank = stall.pressures_gauge_kpa.iter().find(|(n, _)| n == "tank").unwrap().1;
+    assert!(tank < 150.0, "the report gives the pressures then (tank {tank} kPa)");
+}
