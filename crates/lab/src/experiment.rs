@@ -1,4 +1,7 @@
-use airloop_analysis::{Assessment, IndicatorConfig, PumpPower, Record, SteadyConfig, analyze};
+use airloop_analysis::{
+    Assessment, EnergyAccount, IndicatorConfig, PassageFlow, PassageRole, PumpPower, Record, SteadyConfig, analyze,
+    energy_account,
+};
 use airloop_config::{ControllerSpec, System};
 use airloop_control::{Mechanism, PumpHysteresis, StallConfig, Thresholds, gauge_kpa_to_abs_pa};
 use airloop_engine::{Options, Outcome, SimError, StallReport, Trace, simulate};
@@ -65,6 +68,14 @@ pub struct ResultRow {
     pub pump_power_w: f64,
     pub power_w: f64,
     pub energy_mwh_per_cycle: f64,
+    /// Isothermal exergy drawn from the tank per cycle, mWh (EXTENSION, MODEL.md §9).
+    pub exergy_supplied_mwh_per_cycle: f64,
+    /// Exergy passed from chamber to chamber by recirculation per cycle, mWh.
+    pub exergy_recirculated_mwh_per_cycle: f64,
+    /// Exergy of the exhaust air lost to the atmosphere per cycle, mWh.
+    pub exergy_exhaust_lost_mwh_per_cycle: f64,
+    /// Length of the window the indicators average over, s.
+    pub window_s: f64,
     /// Completed cycles over the whole run.
     pub cycles: u64,
     /// Why the numbers are not steady-state ones, if they are not.
@@ -77,6 +88,8 @@ pub struct RunResult {
     pub row: ResultRow,
     pub outcome: Outcome,
     pub assessment: Option<Assessment>,
+    /// The pneumatic exergy account over the indicator window.
+    pub energy: Option<EnergyAccount>,
 }
 
 impl RunResult {
@@ -137,8 +150,8 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         opts.record_hz = Some(exp.indicator_rate_hz);
     }
     if !exp.full_trace {
-        // Margin for whole slow cycles (several seconds each at high p_high) before the window.
-        opts.record_from_s = (opts.duration_s - 1.5 * exp.window_s - 10.0).max(0.0);
+        // The second half of the run: room for a window widened for slow actuators (below).
+        opts.record_from_s = (opts.duration_s - (1.5 * exp.window_s + 10.0).max(0.5 * opts.duration_s)).max(0.0);
     }
     let outcome = simulate(&system.network, &mut ctl, &opts)?;
     let recirc = exp.mechanism.recirculates();
@@ -155,6 +168,10 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         pump_power_w: f64::NAN,
         power_w: f64::NAN,
         energy_mwh_per_cycle: f64::NAN,
+        exergy_supplied_mwh_per_cycle: f64::NAN,
+        exergy_recirculated_mwh_per_cycle: f64::NAN,
+        exergy_exhaust_lost_mwh_per_cycle: f64::NAN,
+        window_s: exp.window_s,
         cycles: outcome.cycles,
         note: None,
     };
@@ -174,6 +191,7 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
             row,
             outcome,
             assessment: None,
+            energy: None,
         });
     }
     let trace = outcome
@@ -182,9 +200,17 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         .expect("indicators are computed from a recorded trace");
     let record = record_from_trace(trace, system, &outcome.cycle_ends_s)?;
     let power_per_valve = system.network.valves.first().map_or(0.0, |v| v.power_w);
+    // The paper averages over 20 s; an actuator too slow for a few cycles in that time gets a
+    // window of its last four cycles instead, so that its steady state can be judged at all.
+    let ends = &outcome.cycle_ends_s;
+    let window_s = match ends.len() {
+        n if n >= 5 => exp.window_s.max((ends[n - 1] - ends[n - 5]) * 1.02),
+        _ => exp.window_s,
+    };
+    row.window_s = window_s;
     let config = IndicatorConfig {
         steady: SteadyConfig {
-            window_s: exp.window_s,
+            window_s,
             ..SteadyConfig::default()
         },
         atmosphere_pa: system.network.air.p_atm_pa,
@@ -209,21 +235,70 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         row.energy_mwh_per_cycle = i.energy_mwh_per_cycle;
         if !a.is_steady() {
             row.note = Some(format!(
-                "no steady state in the last {} s: {}",
-                exp.window_s,
-                a.reasons()
-                    .iter()
-                    .map(|r| format!("{r:?}"))
-                    .collect::<Vec<_>>()
-                    .join("; ")
+                "no steady state in the last {:.0} s: {}",
+                window_s,
+                a.reasons().iter().map(|r| r.to_string()).collect::<Vec<_>>().join("; ")
             ));
         }
+    }
+    let energy = match &assessment {
+        Some(a) => exergy(system, trace, &a.indicators().window).ok(),
+        None => None,
+    };
+    if let Some(e) = &energy {
+        use airloop_analysis::J_PER_MWH;
+        row.exergy_supplied_mwh_per_cycle = e.supplied_by_tank_j_per_cycle / J_PER_MWH;
+        row.exergy_recirculated_mwh_per_cycle = e.recirculated_j_per_cycle / J_PER_MWH;
+        row.exergy_exhaust_lost_mwh_per_cycle = e.exhaust_lost_j_per_cycle / J_PER_MWH;
     }
     Ok(RunResult {
         row,
         outcome,
         assessment,
+        energy,
     })
+}
+
+/// The exergy account of the passages by role: from the tank (supply), chamber to chamber
+/// (recirculation), chamber to atmosphere or buffer (exhaust). Pump and pipe passages between
+/// rigid volumes are not part of the actuation and are left out.
+fn exergy(
+    system: &System,
+    trace: &Trace,
+    window: &airloop_analysis::CycleWindow,
+) -> Result<EnergyAccount, airloop_analysis::AnalysisError> {
+    use airloop_model::Port;
+    let net = &system.network;
+    let chamber = |p: Port| matches!(p, Port::Node(i) if system.layout.chambers.iter().any(|c| c.sensor == i));
+    let atm = vec![net.air.p_atm_pa; trace.len()];
+    let pressure = |p: Port| match p {
+        Port::Atmosphere => atm.as_slice(),
+        Port::Node(i) => trace.p_abs_pa[i].as_slice(),
+    };
+    let mut flows = Vec::new();
+    for (k, pas) in net.passages.iter().enumerate() {
+        let role = match (pas.from, pas.to) {
+            (Port::Node(t), to) if t == system.layout.tank && chamber(to) => PassageRole::Supply,
+            (from, to) if chamber(from) && chamber(to) => PassageRole::Recirculation,
+            (from, Port::Atmosphere) if chamber(from) => PassageRole::Exhaust,
+            (from, Port::Node(b)) if chamber(from) && system.layout.buffer == Some(b) => PassageRole::Exhaust,
+            _ => continue,
+        };
+        flows.push(PassageFlow {
+            name: &trace.passage_names[k],
+            role,
+            t_s: &trace.t_s,
+            mass_flow_kg_s: &trace.passage_flow_kg_s[k],
+            p_upstream_abs_pa: pressure(pas.from),
+            p_downstream_abs_pa: pressure(pas.to),
+        });
+    }
+    let air = airloop_analysis::Air {
+        atmosphere_pa: net.air.p_atm_pa,
+        temperature_k: net.air.t_k,
+        r_s_j_per_kg_k: net.air.r_s,
+    };
+    energy_account(&flows, window, &air)
 }
 
 /// The analysis crate's record of a simulated trace: tank and chamber pressures, valve
