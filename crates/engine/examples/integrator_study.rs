@@ -13,7 +13,10 @@ fn run(mode: Mode, integrator: IntegratorKind, rtol: f64, record: bool) -> (Outc
     let opts = Options {
         integrator,
         mode,
-        tolerances: Tolerances { rtol, ..Tolerances::default() },
+        tolerances: Tolerances {
+            rtol,
+            ..Tolerances::default()
+        },
         atol_pa: (rtol * 1e6).max(1e-6),
         record_hz: record.then_some(100.0),
         ..Options::default()
@@ -40,7 +43,9 @@ fn study(mode: Mode) {
     let (reference, _) = run(mode, IntegratorKind::Dopri5, 1e-12, true);
     let rt = reference.trace.as_ref().expect("trace");
     println!("\n{mode:?}; reference: dopri5 rtol 1e-12, {} cycles", reference.cycles);
-    println!("| integrator | rtol / step | wall ms (60 s) | steps | rhs evals | cycles | max |Δp| over run, Pa | cycle-time error, ms |");
+    println!(
+        "| integrator | rtol / step | wall ms (60 s) | steps | rhs evals | cycles | max |Δp| over run, Pa | cycle-time error, ms |"
+    );
     println!("|---|---|---|---|---|---|---|---|");
     let cands: Vec<(IntegratorKind, f64, String)> = vec![
         (IntegratorKind::Dopri5, 1e-4, "1e-4".into()),

@@ -237,7 +237,9 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             cycle_ends: Vec::new(),
             stall: None,
             trace: opts.record_hz.map(|_| Trace::new(net)),
-            next_out: opts.record_hz.map_or(0, |r| (opts.record_from_s.max(0.0) * r).ceil() as u64),
+            next_out: opts
+                .record_hz
+                .map_or(0, |r| (opts.record_from_s.max(0.0) * r).ceil() as u64),
             ybuf: vec![0.0; Plant::state_dim(net)],
             switches: 0,
             events: 0,
