@@ -148,8 +148,10 @@ pub struct Outcome {
     pub switches: u64,
     /// Located threshold crossings (event mode).
     pub events: u64,
-    /// Evaluations of a fitted flow law outside its fitted domain.
+    /// Evaluations of a fitted flow law outside its fitted domain (MODEL.md §5 asks to warn).
     pub out_of_domain_evaluations: u64,
+    /// The passage of the latest such evaluation.
+    pub out_of_domain_passage: Option<String>,
 }
 
 /// Why a run could not be carried out.
@@ -446,6 +448,11 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             switches: self.switches,
             events: self.events,
             out_of_domain_evaluations: self.plant.ws.out_of_domain,
+            out_of_domain_passage: self
+                .plant
+                .ws
+                .out_of_domain_passage
+                .map(|k| self.net.passages[k].name.clone()),
         })
     }
 

@@ -241,6 +241,17 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
             ));
         }
     }
+    if outcome.out_of_domain_evaluations > 0 {
+        let warn = format!(
+            "warning: a fitted flow law was evaluated outside its fitted domain {} times (passage {}); its values there are extrapolated",
+            outcome.out_of_domain_evaluations,
+            outcome.out_of_domain_passage.as_deref().unwrap_or("?")
+        );
+        row.note = Some(match row.note.take() {
+            Some(n) => format!("{n}; {warn}"),
+            None => warn,
+        });
+    }
     let energy = match &assessment {
         Some(a) => exergy(system, trace, &a.indicators().window).ok(),
         None => None,

@@ -209,3 +209,43 @@ fn a_working_pressure_the_tank_cannot_reach_is_reported_as_a_stall() {
     let tank = stall.pressures_gauge_kpa.iter().find(|(n, _)| n == "tank").unwrap().1;
     assert!(tank < 150.0, "the report gives the pressures then (tank {tank} kPa)");
 }
+
+#[test]
+fn a_quartic_flow_law_used_outside_its_fitted_domain_is_flagged() {
+    use airloop_model::flow::Quartic;
+    let mut sys = shipped("double_bellows");
+    // Ψ = 1e-4·(x − y) kg/s (x, y in 100 kPa gauge), fitted only up to 50 kPa upstream: the
+    // tank at 75–125 kPa drives the inlets outside that domain.
+    let mut a = [0.0; 15];
+    a[2] = 1e-4;
+    a[1] = -1e-4;
+    let q = FlowLaw::Quartic(Quartic {
+        coefficients: a,
+        p_high_range_pa: [0.0, 50e3],
+        p_low_range_pa: [0.0, 50e3],
+    });
+    sys.network.passages[0].forward = q;
+    let r = run(
+        &sys,
+        &Experiment {
+            options: airloop_engine::Options {
+                duration_s: 5.0,
+                ..sys.simulation.clone()
+            },
+            window_s: 2.0,
+            ..Experiment::from_system(&sys, Mechanism::Dido)
+        },
+    )
+    .unwrap();
+    assert!(r.outcome.out_of_domain_evaluations > 0);
+    assert_eq!(r.outcome.out_of_domain_passage.as_deref(), Some("inlet1"));
+    assert!(
+        r.row
+            .note
+            .as_deref()
+            .unwrap_or("")
+            .contains("outside its fitted domain"),
+        "{:?}",
+        r.row.note
+    );
+}
