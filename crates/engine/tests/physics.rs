@@ -245,3 +245,35 @@ fn all_integrators_agree_on_the_reference_case() {
     assert_eq!(a.cycles, c.cycles);
     assert!(a.cycles >= 8);
 }
+
+#[test]
+fn a_chamber_volume_reaching_zero_is_an_error_naming_the_chamber() {
+    // V = 10 mL + 1 mL/kPa·(p − p_a): at 30 kPa below atmosphere the chamber would vanish.
+    let net = Network {
+        air: Air::default(),
+        nodes: vec![
+            Node {
+                name: "pouch".into(),
+                kind: NodeKind::Chamber,
+                p0_abs_pa: ATM,
+            },
+            rigid("vacuum", 10.0, ATM - 60e3),
+        ],
+        actuators: vec![Actuator {
+            name: "soft".into(),
+            chambers: vec![0],
+            model: VolumeModel::Linear(LinearCompliance::single(1e-5, 1e-9)),
+        }],
+        passages: vec![valved("suck", Port::Node(0), Port::Node(1), 0, iso(0.5, 0.3))],
+        valves: vec![valve("suck", ValveTiming::Ideal)],
+        pumps: vec![],
+    };
+    let err = simulate(&net, &mut Hold(vec![true]), &Options::default()).unwrap_err();
+    match err {
+        SimError::Model(ModelError::NonPositiveVolume { node, t_s, .. }) => {
+            assert_eq!(node, "pouch");
+            assert!(t_s > 0.0 && t_s < 60.0);
+        }
+        other => panic!("expected a vanishing-volume error, got {other}"),
+    }
+}

@@ -21,6 +21,8 @@ pub enum ModelError {
         t_s: f64,
         pivot: f64,
     },
+    #[error("t = {t_s:.6} s: the volume of chamber \"{node}\" would be {volume_m3:.3e} m³ (it must stay > 0)")]
+    NonPositiveVolume { node: String, t_s: f64, volume_m3: f64 },
     #[error("t = {t_s:.6} s: actuator \"{actuator}\": {limit}")]
     Geometry {
         actuator: String,
@@ -137,10 +139,17 @@ pub fn volumes(net: &Network, t_s: f64, p: &[f64], ws: &mut Workspace) -> Result
                 &mut ws.block_v[..k],
                 &mut ws.jac[off..off + k * k],
             )
-            .map_err(|limit| ModelError::Geometry {
-                actuator: act.name.clone(),
-                t_s,
-                limit,
+            .map_err(|limit| match limit {
+                GeometricLimit::NonPositiveVolume { chamber, volume_m3 } => ModelError::NonPositiveVolume {
+                    node: net.nodes[act.chambers[chamber]].name.clone(),
+                    t_s,
+                    volume_m3,
+                },
+                limit => ModelError::Geometry {
+                    actuator: act.name.clone(),
+                    t_s,
+                    limit,
+                },
             })?;
         for (l, &c) in act.chambers.iter().enumerate() {
             ws.volumes[c] = ws.block_v[l];
