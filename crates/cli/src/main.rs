@@ -13,7 +13,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
-use cmd::{AnalyzeArgs, CompareArgs, DesignArgs, RunArgs, ShowArgs, StatsArgs, SweepArgs};
+use cmd::{
+    AnalyzeArgs, CalibrateArgs, CompareArgs, DesignArgs, FitArgs, RigArgs, RunArgs, ShowArgs, StatsArgs, SweepArgs,
+};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -23,6 +25,8 @@ Examples:
   airloop sweep double_bellows --p-high 50kPa..100kPa:10kPa --dp 5kPa,10kPa --mechanism dido,iear
   airloop analyze bench_log.csv --valve-power 2.5W
   airloop design --channels 4
+  airloop rig pump --out pump.csv && airloop fit pump pump.csv --tank-volume 1L --plot pump.png
+  airloop calibrate double_bellows --log measured.csv --free valve_c:inlet1,pump_free_flow
   airloop --json compare | jq '.results[].frequency_hz'";
 
 /// Air supply of soft pneumatic actuators: simulate DIDO, IEAR and EEAR, compare them, sweep
@@ -32,7 +36,8 @@ Examples:
 #[derive(Parser, Debug)]
 #[command(name = "airloop", version, after_help = EXAMPLES)]
 struct Cli {
-    /// Print JSON only on stdout: {"system": NAME, "results": [...]} (compare, run, sweep, analyze).
+    /// Print JSON only on stdout: {"system": NAME, "results": [...]} (compare, run, sweep, analyze);
+    /// fit, rig and calibrate print their own JSON object.
     #[arg(long, global = true)]
     json: bool,
 
@@ -58,8 +63,12 @@ enum Command {
     Systems,
     /// Print a system: a summary, or the fully resolved model with --resolved.
     Show(ShowArgs),
-    // Room for `fit` (bench-data fitting through airloop-fit): a `cmd::fit` module with its
-    // own Args, added here as `Fit(FitArgs)`.
+    /// Fit bench logs: pump curve, flow function (ISO 6358, quartic), valve timing; snippets and plots.
+    Fit(FitArgs),
+    /// Virtual test rig: simulate a bench procedure (pump, flow, valve) and write its log.
+    Rig(RigArgs),
+    /// Fit system parameters (valve C, pump free flow, tank volume, valve τ) to a measured trace.
+    Calibrate(CalibrateArgs),
 }
 
 fn main() -> ExitCode {
@@ -75,6 +84,9 @@ fn main() -> ExitCode {
         Some(Command::Design(a)) => cmd::design::run(&a, json),
         Some(Command::Systems) => cmd::show::systems(json),
         Some(Command::Show(a)) => cmd::show::run(&a, json),
+        Some(Command::Fit(a)) => cmd::fit::run(&a, json),
+        Some(Command::Rig(a)) => cmd::rig::run(&a, json),
+        Some(Command::Calibrate(a)) => cmd::calibrate::run(&a, json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,18 +1,23 @@
 //! The subcommands. Each module holds its clap `Args` and a `run` that only parses, calls the
 //! libraries, prints and plots.
-//!
-//! A `fit` module (bench-data fitting through `airloop-fit`) belongs here too when it is wired.
+//! `fit`, `rig` and `calibrate` go through `airloop-fit` (bench-data fitting, issue 5).
 
 pub mod analyze;
+pub mod calibrate;
 pub mod compare;
 pub mod design;
+pub mod fit;
+pub mod rig;
 pub mod run;
 pub mod show;
 pub mod sweep;
 
 pub use analyze::{AnalyzeArgs, StatsArgs};
+pub use calibrate::CalibrateArgs;
 pub use compare::CompareArgs;
 pub use design::DesignArgs;
+pub use fit::FitArgs;
+pub use rig::RigArgs;
 pub use run::RunArgs;
 pub use show::ShowArgs;
 pub use sweep::SweepArgs;

@@ -1,0 +1,504 @@
+//! `airloop calibrate SYSTEM --log measured.csv --free ...`: fit chosen parameters of a system
+//! so that its simulated pressures match a measured trace (issue 5, beyond the paper), by the
+//! Levenberg–Marquardt of `airloop_fit::calibrate`. The system's own controller
+//! ([`System::controller_for`]) drives every simulation; t = 0 of the log is the start of the
+//! simulation from the system's initial state.
+//!
+//! The measured CSV has a `t_s` column and gauge `p_<node>_kpa` columns (the `--trace` CSV of
+//! `airloop run` is one); other columns are ignored. Its reader lives here because the format is
+//! the CLI's own trace format.
+
+use std::path::{Path, PathBuf};
+
+use airloop_config::System;
+use airloop_control::Mechanism;
+use airloop_engine::{Mode, Options};
+use airloop_fit::units::{DM3_PER_S_BAR, RHO_N, kg_s_to_l_min_anr};
+use airloop_fit::{CalibrateOptions, FittedParam, FreeParam, MeasuredNode, MeasuredTrace, calibrate};
+use airloop_model::{Curve, FlowLaw, Network, NodeKind, Reverse, ValveTiming};
+use clap::Args;
+use serde_json::json;
+
+use super::fit::{sonic_conductance, volume_m3};
+use super::{Result, checked_mechanisms, label, parse_mechanism};
+use crate::{systems, units};
+
+const EXAMPLES: &str = "\
+Examples:
+  airloop run double_bellows --mechanism dido --duration 6s --trace measured.csv
+  airloop calibrate double_bellows --log measured.csv --free pump_free_flow --mechanism dido
+  airloop calibrate double_bellows --log bench.csv --free valve_c:inlet1,pump_free_flow --start pump_free_flow=2.2L/min
+  airloop calibrate my_system.toml --log bench.csv --free tank_volume:tank,valve_tau:inlet1 --nodes tank,c1 --json
+
+Free parameters:
+  valve_c:PASSAGE    sonic conductance C of the passage's ISO 6358 law (a separate reverse law scales with it)
+  pump_free_flow     free flow of the system's only pump (linear curve)
+  tank_volume:NODE   volume of a rigid node
+  valve_tau:VALVE    τ_ON of a valve; τ_OFF keeps its ratio to τ_ON
+
+The log: t_s and gauge p_<node>_kpa columns (the --trace CSV of `airloop run`), t = 0 at the
+system's initial state. Uncertainties are the standard ones of σ²(JᵀJ)⁻¹: they assume sensor
+noise and a model that can fit the data.";
+
+#[derive(Args, Debug)]
+#[command(after_help = EXAMPLES)]
+pub struct CalibrateArgs {
+    /// System: an embedded name (see `airloop systems`) or a system file
+    pub system: String,
+    /// Measured trace: t_s and gauge p_<node>_kpa columns
+    #[arg(long, value_name = "FILE.csv")]
+    pub log: PathBuf,
+    /// Parameters to fit, comma-separated (see below)
+    #[arg(long, value_name = "PARAM", value_delimiter = ',', required = true, value_parser = parse_free)]
+    pub free: Vec<FreeParam>,
+    /// Mechanism whose controller drives the simulation [default: the system's]
+    #[arg(long, value_parser = parse_mechanism)]
+    pub mechanism: Option<Mechanism>,
+    /// Only these measured nodes (comma-separated) [default: every p_<node>_kpa column]
+    #[arg(long, value_name = "NODE", value_delimiter = ',')]
+    pub nodes: Vec<String>,
+    /// Starting values instead of the system's, e.g. pump_free_flow=2.2L/min,valve_c:inlet1=0.2dm3/(s*bar)
+    #[arg(long, value_name = "PARAM=VALUE", value_delimiter = ',')]
+    pub start: Vec<String>,
+    /// Use every N-th row of the log
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub every: usize,
+    /// Simulate in the system's own control mode (e.g. sampled at 1 kHz) instead of at the exact
+    /// threshold crossings. Event location keeps the residual smooth in the parameters; sampled
+    /// switching makes it a staircase on which the fit can stall far from the optimum
+    #[arg(long)]
+    pub system_mode: bool,
+    /// Most Levenberg–Marquardt iterations
+    #[arg(long, value_name = "N", default_value_t = 30)]
+    pub max_iterations: usize,
+}
+
+/// `valve_c:inlet1`, `pump_free_flow`, `tank_volume:tank`, `valve_tau:inlet1`.
+fn parse_free(text: &str) -> std::result::Result<FreeParam, String> {
+    let t = text.trim();
+    let (kind, name) = match t.split_once(':') {
+        Some((k, n)) => (k.trim(), Some(n.trim().to_string())),
+        None => (t, None),
+    };
+    let need = |what: &str| -> std::result::Result<String, String> {
+        match &name {
+            Some(n) if !n.is_empty() => Ok(n.clone()),
+            _ => Err(format!("free parameter '{t}' needs a {what} name: {kind}:NAME")),
+        }
+    };
+    match kind {
+        "valve_c" => Ok(FreeParam::ValveC {
+            passage: need("passage")?,
+        }),
+        "pump_free_flow" if name.is_none() => Ok(FreeParam::PumpFreeFlow),
+        "pump_free_flow" => Err(format!("free parameter '{t}': pump_free_flow takes no name")),
+        "tank_volume" => Ok(FreeParam::TankVolume { node: need("node")? }),
+        "valve_tau" => Ok(FreeParam::ValveTau { valve: need("valve")? }),
+        _ => Err(format!(
+            "unknown free parameter '{t}'; allowed: valve_c:PASSAGE, pump_free_flow, tank_volume:NODE, valve_tau:VALVE"
+        )),
+    }
+}
+
+/// The parameter in the command line's own spelling.
+fn spelling(p: &FreeParam) -> String {
+    match p {
+        FreeParam::ValveC { passage } => format!("valve_c:{passage}"),
+        FreeParam::PumpFreeFlow => "pump_free_flow".into(),
+        FreeParam::TankVolume { node } => format!("tank_volume:{node}"),
+        FreeParam::ValveTau { valve } => format!("valve_tau:{valve}"),
+    }
+}
+
+/// An SI value in the unit a system file uses for it: (value, unit).
+fn display_unit(p: &FreeParam, si: f64) -> (f64, &'static str) {
+    match p {
+        FreeParam::ValveC { .. } => (si / DM3_PER_S_BAR, "dm3/(s*bar)"),
+        FreeParam::PumpFreeFlow => (kg_s_to_l_min_anr(si), "L/min"),
+        FreeParam::TankVolume { .. } => (si * 1e3, "L"),
+        FreeParam::ValveTau { .. } => (si, "s"),
+    }
+}
+
+/// Reads `VALUE` of a `--start` entry in the parameter's dimension, SI.
+fn start_value(p: &FreeParam, text: &str) -> std::result::Result<f64, String> {
+    let v = match p {
+        FreeParam::ValveC { .. } => sonic_conductance(text)?,
+        FreeParam::PumpFreeFlow => airloop_config::units::mass_flow(text.trim(), RHO_N).map_err(|e| e.to_string())?,
+        FreeParam::TankVolume { .. } => volume_m3(text)?,
+        FreeParam::ValveTau { .. } => units::duration_s(text)?,
+    };
+    if !(v > 0.0 && v.is_finite()) {
+        return Err(format!("--start {}={text}: the value must be positive", spelling(p)));
+    }
+    Ok(v)
+}
+
+/// Puts a starting value into the network (the library fits from the network's values).
+fn set_start(net: &mut Network, p: &FreeParam, value: f64) -> std::result::Result<(), String> {
+    let bad = |why: &str| format!("--start {}: {why}", spelling(p));
+    match p {
+        FreeParam::ValveC { passage } => {
+            let pas = net
+                .passages
+                .iter_mut()
+                .find(|x| &x.name == passage)
+                .ok_or_else(|| bad("no such passage"))?;
+            let FlowLaw::Iso6358(l) = &mut pas.forward else {
+                return Err(bad("the passage's law is not ISO 6358"));
+            };
+            let ratio = value / l.c_m3_per_s_pa;
+            l.c_m3_per_s_pa = value;
+            if let Reverse::Law(FlowLaw::Iso6358(r)) = &mut pas.reverse {
+                r.c_m3_per_s_pa *= ratio;
+            }
+        }
+        FreeParam::PumpFreeFlow => match net.pumps.as_mut_slice() {
+            [pump] => match &mut pump.flow {
+                Curve::Linear { at_zero, .. } => *at_zero = value,
+                _ => return Err(bad("the pump's flow curve is not linear")),
+            },
+            _ => return Err(bad("the system needs exactly one pump")),
+        },
+        FreeParam::TankVolume { node } => {
+            let n = net
+                .nodes
+                .iter_mut()
+                .find(|x| &x.name == node)
+                .ok_or_else(|| bad("no such node"))?;
+            match &mut n.kind {
+                NodeKind::Rigid { volume_m3 } => *volume_m3 = value,
+                NodeKind::Chamber => return Err(bad("the node is a chamber, not a rigid tank")),
+            }
+        }
+        FreeParam::ValveTau { valve } => {
+            let v = net
+                .valves
+                .iter_mut()
+                .find(|x| &x.name == valve)
+                .ok_or_else(|| bad("no such valve"))?;
+            match &mut v.timing {
+                ValveTiming::Linear { tau_on_s, tau_off_s } => {
+                    *tau_off_s *= value / *tau_on_s;
+                    *tau_on_s = value;
+                }
+                ValveTiming::Ideal => return Err(bad("the valve is ideal: it has no τ")),
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Reads the measured trace: `t_s` and gauge `p_<node>_kpa` columns, every `every`-th row.
+/// Errors name the row (header = row 1) and the column.
+fn read_measured(path: &Path, net: &Network, only: &[String], every: usize) -> Result<MeasuredTrace> {
+    let at = |msg: String| format!("{}: {msg}", path.display());
+    let file = std::fs::File::open(path).map_err(|e| at(format!("cannot read: {e}")))?;
+    let mut rdr = csv::ReaderBuilder::new()
+        .trim(csv::Trim::All)
+        .from_reader(std::io::BufReader::new(file));
+    let headers: Vec<String> = rdr
+        .headers()
+        .map_err(|e| at(format!("row 1: malformed CSV header: {e}")))?
+        .iter()
+        .map(str::to_string)
+        .collect();
+    let t_col = headers
+        .iter()
+        .position(|h| h == "t_s")
+        .ok_or_else(|| at(format!("missing column `t_s`; found [{}]", headers.join(", "))))?;
+    let node_names: Vec<&str> = net.nodes.iter().map(|n| n.name.as_str()).collect();
+    let mut cols: Vec<(usize, String)> = Vec::new();
+    for (i, h) in headers.iter().enumerate() {
+        let Some(name) = h.strip_prefix("p_").and_then(|r| r.strip_suffix("_kpa")) else {
+            continue;
+        };
+        if !only.is_empty() && !only.iter().any(|n| n == name) {
+            continue;
+        }
+        if !node_names.contains(&name) {
+            return Err(at(format!(
+                "column `{h}` names node \"{name}\", which the system does not have; its nodes are [{}] (use --nodes to pick columns)",
+                node_names.join(", ")
+            ))
+            .into());
+        }
+        cols.push((i, name.to_string()));
+    }
+    for n in only {
+        if !cols.iter().any(|(_, c)| c == n) {
+            return Err(at(format!(
+                "--nodes {n}: the log has no column `p_{n}_kpa`; found [{}]",
+                headers.join(", ")
+            ))
+            .into());
+        }
+    }
+    if cols.is_empty() {
+        return Err(at(format!(
+            "no pressure column `p_<node>_kpa` (gauge kPa) for the nodes [{}]; found [{}]",
+            node_names.join(", "),
+            headers.join(", ")
+        ))
+        .into());
+    }
+    let p_atm = net.air.p_atm_pa;
+    let mut m = MeasuredTrace {
+        t_s: Vec::new(),
+        nodes: cols
+            .iter()
+            .map(|(_, n)| MeasuredNode {
+                node: n.clone(),
+                p_abs_pa: Vec::new(),
+            })
+            .collect(),
+    };
+    let every = every.max(1);
+    let mut record = csv::StringRecord::new();
+    let mut k = 0usize;
+    loop {
+        let row = rdr.position().line() + 1;
+        match rdr.read_record(&mut record) {
+            Ok(false) => break,
+            Ok(true) => {}
+            Err(e) => return Err(at(format!("row {row}: malformed CSV: {e}")).into()),
+        }
+        let row = record.position().map_or(row, |p| p.line());
+        let cell = |i: usize| -> std::result::Result<f64, String> {
+            let text = record.get(i).unwrap_or("");
+            match text.parse::<f64>() {
+                Ok(v) if v.is_finite() => Ok(v),
+                _ => Err(at(format!(
+                    "row {row}, column `{}`: `{text}` is not a finite number",
+                    headers[i]
+                ))),
+            }
+        };
+        let t = cell(t_col)?;
+        if t < 0.0 {
+            return Err(at(format!(
+                "row {row}, column `t_s`: {t} s is negative; t = 0 is the start of the simulation"
+            ))
+            .into());
+        }
+        if let Some(&prev) = m.t_s.last()
+            && !(t > prev)
+        {
+            return Err(at(format!(
+                "row {row}, column `t_s`: time {t} s does not come after the previous {prev} s; times must strictly increase"
+            ))
+            .into());
+        }
+        let mut values = Vec::with_capacity(cols.len());
+        for (i, _) in &cols {
+            let p = cell(*i)?;
+            if p * 1e3 + p_atm <= 0.0 {
+                return Err(at(format!(
+                    "row {row}, column `{}`: {p} kPa gauge is below vacuum (allowed > {} kPa)",
+                    headers[*i],
+                    -p_atm * 1e-3
+                ))
+                .into());
+            }
+            values.push(p * 1e3 + p_atm);
+        }
+        if k.is_multiple_of(every) {
+            m.t_s.push(t);
+            for (s, p) in m.nodes.iter_mut().zip(values) {
+                s.p_abs_pa.push(p);
+            }
+        }
+        k += 1;
+    }
+    if m.t_s.len() < 2 {
+        return Err(at(format!("{} usable rows; at least 2 are needed", m.t_s.len())).into());
+    }
+    Ok(m)
+}
+
+fn value_text(p: &FreeParam, si: f64) -> String {
+    let (v, u) = display_unit(p, si);
+    format!("{v:.6} {u}")
+}
+
+/// The result as lines a system file takes (where the network keeps enough to write them).
+fn summary(system: &System, params: &[FittedParam], net: &Network) -> String {
+    let mut s = String::new();
+    for p in params {
+        let (v, u) = display_unit(&p.param, p.value);
+        match &p.param {
+            FreeParam::PumpFreeFlow => {
+                if let Some(Curve::Linear { zero_at_pa, .. }) = net.pumps.first().map(|x| &x.flow) {
+                    s += &format!(
+                        "[pump]\nflow = {{ kind = \"linear\", free_flow = \"{v:.6} L/min\", zero_at = \"{} kPa\" }}\n",
+                        zero_at_pa * 1e-3
+                    );
+                }
+            }
+            FreeParam::ValveC { passage } => {
+                s += &format!("# passage {passage}: its [flow_law] table\nC = \"{v:.6} {u}\"\n");
+            }
+            FreeParam::TankVolume { node } => {
+                s += &format!("# [[node]] name = \"{node}\"\nvolume = \"{v:.6} {u}\"\n");
+            }
+            FreeParam::ValveTau { valve } => {
+                if let Some(ValveTiming::Linear { tau_on_s, tau_off_s }) =
+                    net.valves.iter().find(|x| &x.name == valve).map(|x| x.timing)
+                {
+                    s += &format!(
+                        "# valve {valve}: its [valve_type] table\ntau_on = \"{tau_on_s:.6} s\"\ntau_off = \"{tau_off_s:.6} s\"\n"
+                    );
+                }
+            }
+        }
+    }
+    format!("# airloop calibrate {}\n{s}", system.name)
+}
+
+pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
+    if args.every == 0 {
+        return Err("--every 0: use every N-th row with N >= 1".to_string().into());
+    }
+    let system = systems::load(&args.system)?;
+    let mechanism = args.mechanism.unwrap_or(system.controller.mechanism);
+    checked_mechanisms(&system, &[mechanism])?;
+    let controller = system
+        .controller_for(mechanism, &system.controller.thresholds)
+        .map_err(|e| e.to_string())?;
+    let mut network = system.network.clone();
+    for entry in &args.start {
+        let (name, value) = entry
+            .split_once('=')
+            .ok_or_else(|| format!("--start '{entry}': write PARAM=VALUE, e.g. pump_free_flow=2.2L/min"))?;
+        let p = parse_free(name).map_err(|e| format!("--start: {e}"))?;
+        if !args.free.contains(&p) {
+            return Err(format!("--start {}: not among the --free parameters", spelling(&p)).into());
+        }
+        let v = start_value(&p, value)?;
+        set_start(&mut network, &p, v)?;
+    }
+    let measured = read_measured(&args.log, &network, &args.nodes, args.every)?;
+    let mode = if args.system_mode {
+        system.simulation.mode
+    } else {
+        Mode::EventLocated
+    };
+    let options = CalibrateOptions {
+        sim: Options {
+            mode,
+            keep_cycle_times: false,
+            ..system.simulation.clone()
+        },
+        max_iterations: args.max_iterations,
+        ..CalibrateOptions::default()
+    };
+    let started = std::time::Instant::now();
+    let res = calibrate(&network, || controller.clone(), &measured, &args.free, &options)
+        .map_err(|e| format!("calibrate {}: {e}", system.name))?;
+    let seconds = started.elapsed().as_secs_f64();
+    let snippet = summary(&system, &res.params, &res.network);
+    let nodes: Vec<&str> = measured.nodes.iter().map(|n| n.node.as_str()).collect();
+    if json_out {
+        let params: Vec<_> = res
+            .params
+            .iter()
+            .map(|p| {
+                let (v, u) = display_unit(&p.param, p.value);
+                json!({
+                    "param": spelling(&p.param),
+                    "initial_si": p.initial,
+                    "value_si": p.value,
+                    "std_uncertainty_si": p.std_uncertainty,
+                    "value": v,
+                    "unit": u,
+                    "std_uncertainty": display_unit(&p.param, p.std_uncertainty).0,
+                })
+            })
+            .collect();
+        let v = json!({
+            "system": system.name,
+            "mechanism": mechanism.as_str(),
+            "log": args.log.display().to_string(),
+            "nodes": nodes,
+            "samples": measured.t_s.len(),
+            "params": params,
+            "initial_rms_kpa": res.initial_rms_pa * 1e-3,
+            "rms_kpa": res.rms_pa * 1e-3,
+            "n_residuals": res.n_residuals,
+            "iterations": res.iterations,
+            "simulations": res.simulations,
+            "converged": res.converged,
+            "correlation": res.correlation,
+            "seconds": seconds,
+            "snippet": snippet,
+        });
+        let s = serde_json::to_string_pretty(&v).map_err(|e| format!("cannot write JSON: {e}"))?;
+        println!("{s}");
+        return Ok(());
+    }
+    println!(
+        "calibrate {} under {} against {} ({} samples of {}, t = {} … {} s)",
+        system.name,
+        label(mechanism.as_str()),
+        args.log.display(),
+        measured.t_s.len(),
+        nodes.join(", "),
+        measured.t_s.first().copied().unwrap_or(0.0),
+        measured.t_s.last().copied().unwrap_or(0.0)
+    );
+    for p in &res.params {
+        let (_, u) = display_unit(&p.param, p.value);
+        let (sd, _) = display_unit(&p.param, p.std_uncertainty);
+        println!(
+            "  {:<22} {} → {:.6} ± {sd:.2e} {u}  ({:+.3} %)",
+            spelling(&p.param),
+            value_text(&p.param, p.initial),
+            display_unit(&p.param, p.value).0,
+            (p.value / p.initial - 1.0) * 100.0
+        );
+    }
+    println!(
+        "  RMS residual {:.4} kPa → {:.4} kPa over {} values; {} iterations, {} simulations, {:.1} s{}",
+        res.initial_rms_pa * 1e-3,
+        res.rms_pa * 1e-3,
+        res.n_residuals,
+        res.iterations,
+        res.simulations,
+        seconds,
+        if res.converged { "" } else { " (NOT converged)" }
+    );
+    let np = res.params.len();
+    if np > 1 {
+        for i in 0..np {
+            for j in i + 1..np {
+                println!(
+                    "  correlation {} / {}: {:+.3}",
+                    spelling(&res.params[i].param),
+                    spelling(&res.params[j].param),
+                    res.correlation[i * np + j]
+                );
+            }
+        }
+    }
+    println!("\nfor the system file:\n{snippet}");
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn free_parameters_parse_and_bad_ones_name_the_allowed_forms() {
+        assert_eq!(
+            parse_free("valve_c:inlet1").unwrap(),
+            FreeParam::ValveC {
+                passage: "inlet1".into()
+            }
+        );
+        assert_eq!(parse_free("pump_free_flow").unwrap(), FreeParam::PumpFreeFlow);
+        assert!(parse_free("valve_c").unwrap_err().contains("passage name"));
+        assert!(parse_free("tau").unwrap_err().contains("allowed"));
+        assert!(parse_free("pump_free_flow:x").unwrap_err().contains("no name"));
+    }
+}
