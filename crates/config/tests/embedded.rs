@@ -82,8 +82,12 @@ fn fabric_finger_chambers_squeeze_each_other() {
     let VolumeModel::Linear(m) = &sys.network.actuators[0].model else {
         panic!()
     };
-    assert_eq!(m.v0_m3, vec![60e-6, 60e-6]);
-    assert_eq!(m.compliance_m3_per_pa, vec![0.2e-9, -0.05e-9, -0.05e-9, 0.2e-9]);
+    // The calibrated values (DIDO at 75 kPa gives the paper's 0.33 Hz; see the file's notes).
+    assert_eq!(m.v0_m3, vec![31.5e-6, 31.5e-6]);
+    assert_eq!(m.compliance_m3_per_pa, vec![0.108e-9, -0.027e-9, -0.027e-9, 0.108e-9]);
+    // Inflating one chamber squeezes the other: negative cross terms, positive own compliance.
+    let c = &m.compliance_m3_per_pa;
+    assert!(c[0] > 0.0 && c[3] > 0.0 && c[1] < 0.0 && c[2] < 0.0);
 }
 
 #[test]
