@@ -217,7 +217,7 @@ pub struct RawCurve {
 pub struct RawPump {
     pub name: Option<Name>,
     pub inlet: Option<Name>,
-    pub outlet: Name,
+    pub outlet: Option<Name>,
     pub flow: RawCurve,
     pub power: Option<RawCurve>,
     pub inlet_model: Option<S<String>>,

@@ -64,7 +64,12 @@ impl Quartic {
         let x = p_high_gauge_pa / QUARTIC_P_SCALE_PA;
         let y = p_low_gauge_pa / QUARTIC_P_SCALE_PA;
         let q = (self.raw(x, y) - self.raw(y, y)).max(0.0);
-        let inside = |v: f64, r: [f64; 2]| v >= r[0] - 1e-9 && v <= r[1] + 1e-9;
+        // A margin of 0.1 % of the span (at least 1 Pa): data that end at 0 kPa gauge should not
+        // warn for a chamber a hair below atmosphere.
+        let inside = |v: f64, r: [f64; 2]| {
+            let tol = (1e-3 * (r[1] - r[0])).max(1.0);
+            v >= r[0] - tol && v <= r[1] + tol
+        };
         Flow {
             q_kg_s: q,
             out_of_domain: !(inside(p_high_gauge_pa, self.p_high_range_pa)
