@@ -391,8 +391,13 @@ pub(crate) fn resolve(raw: &RawSystem, text: &str, file: &str) -> R<System> {
         };
         // Without an outlet, a pump fills the file's only tank (so a fitted `[pump]` snippet
         // drops into a system file as it is).
-        let tanks: Vec<usize> =
-            raw.node.iter().enumerate().filter(|(_, n)| n.kind.get_ref() == "tank").map(|(i, _)| i).collect();
+        let tanks: Vec<usize> = raw
+            .node
+            .iter()
+            .enumerate()
+            .filter(|(_, n)| n.kind.get_ref() == "tank")
+            .map(|(i, _)| i)
+            .collect();
         let outlet = match &p.outlet {
             None => match tanks.as_slice() {
                 [t] => *t,
@@ -400,14 +405,21 @@ pub(crate) fn resolve(raw: &RawSystem, text: &str, file: &str) -> R<System> {
                     return Err(ctx.missing(
                         &path,
                         "outlet",
-                        &format!(" (the file has {} nodes of kind \"tank\"; name the one the pump fills)", tanks.len()),
+                        &format!(
+                            " (the file has {} nodes of kind \"tank\"; name the one the pump fills)",
+                            tanks.len()
+                        ),
                     ));
                 }
             },
             Some(o) => match port(o, &format!("{path}.outlet"))? {
                 Port::Node(k) => k,
                 Port::Atmosphere => {
-                    return Err(ctx.invalid(o, &format!("{path}.outlet"), "a pump must fill a node, not the atmosphere"));
+                    return Err(ctx.invalid(
+                        o,
+                        &format!("{path}.outlet"),
+                        "a pump must fill a node, not the atmosphere",
+                    ));
                 }
             },
         };
