@@ -6,7 +6,7 @@ mod figures;
 mod plot;
 mod png;
 mod systems;
-mod trace_csv;
+mod trace_file;
 mod units;
 
 use std::process::ExitCode;

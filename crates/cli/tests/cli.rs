@@ -206,9 +206,9 @@ fn a_bad_pressure_is_refused_with_a_clear_message_and_a_failure_code() {
         "{}",
         stderr(&o)
     );
-    let o = airloop(&d, &["run", "double_bellows", "--trace", "t.parquet"]);
+    let o = airloop(&d, &["run", "double_bellows", "--trace", "t.xlsx"]);
     assert!(
-        !o.status.success() && stderr(&o).contains("Parquet is not supported"),
+        !o.status.success() && stderr(&o).contains("must be .csv or .parquet"),
         "{}",
         stderr(&o)
     );

@@ -9,7 +9,7 @@ use super::{Result, RunSettings, checked_mechanisms, experiment, label, num, par
 use crate::figures::write_run_plots;
 use crate::plot::Format;
 use crate::systems;
-use crate::trace_csv;
+use crate::trace_file;
 use crate::units::{self, kpa};
 
 const EXAMPLES: &str = "\
@@ -20,7 +20,8 @@ Examples:
   airloop run double_bellows --events --json
 
 --plot FILE.svg writes the pressure traces to FILE.svg and the valve timing chart to
-FILE-valves.svg. The --trace CSV can be read back by `airloop analyze`.";
+FILE-valves.svg. The --trace CSV can be read back by `airloop analyze`; a .parquet
+trace has the same columns.";
 
 #[derive(Args, Debug)]
 #[command(after_help = EXAMPLES)]
@@ -38,8 +39,8 @@ pub struct RunArgs {
     pub dp: Option<f64>,
     #[command(flatten)]
     pub settings: RunSettings,
-    /// Write the whole trace (pressures, valve commands and Γ, pump) to a CSV file
-    #[arg(long, value_name = "FILE.csv")]
+    /// Write the whole trace (pressures, valve commands and Γ, pump) to FILE.csv or FILE.parquet
+    #[arg(long, value_name = "FILE.csv|FILE.parquet")]
     pub trace: Option<PathBuf>,
     /// Plot pressures to this file (.svg or .png) and the valve chart beside it
     #[arg(long, value_name = "FILE.svg")]
@@ -62,7 +63,7 @@ fn valves_path(plot: &Path) -> PathBuf {
 pub fn run(args: &RunArgs, json: bool) -> Result<()> {
     // Output paths are checked before a minute of simulation, not after.
     if let Some(t) = &args.trace {
-        trace_csv::check_path(t)?;
+        trace_file::check_path(t)?;
     }
     if let Some(p) = &args.plot {
         Format::of(p)?;
@@ -75,7 +76,7 @@ pub fn run(args: &RunArgs, json: bool) -> Result<()> {
     let result = airloop_lab::run(&system, &exp)?;
     let mut written = Vec::new();
     if let (Some(path), Some(trace)) = (&args.trace, &result.outcome.trace) {
-        trace_csv::write(path, trace, system.network.air.p_atm_pa)?;
+        trace_file::write(path, trace, system.network.air.p_atm_pa)?;
         written.push(path.clone());
     }
     if let Some(plot) = &args.plot {

@@ -1,0 +1,189 @@
+//! The `--trace` file of a run: CSV in the measured-log format of `airloop-analysis` (so that
+//! `airloop analyze` reads a simulated trace the same way as a bench log), or Parquet with the
+//! same columns for data tools (pandas, polars, DuckDB).
+
+use std::fs::File;
+use std::path::Path;
+use std::sync::Arc;
+
+use airloop_engine::Trace;
+use parquet::data_type::{BoolType, DoubleType};
+use parquet::file::properties::WriterProperties;
+use parquet::file::writer::SerializedFileWriter;
+use parquet::schema::types::Type;
+
+enum Format {
+    Csv,
+    Parquet,
+}
+
+fn format_of(path: &Path) -> Result<Format, String> {
+    match path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(str::to_ascii_lowercase)
+        .as_deref()
+    {
+        Some("csv") => Ok(Format::Csv),
+        Some("parquet") => Ok(Format::Parquet),
+        _ => Err(format!(
+            "trace file '{}': the extension must be .csv or .parquet",
+            path.display()
+        )),
+    }
+}
+
+/// Refuses file types this build cannot write, before the run starts.
+pub fn check_path(path: &Path) -> Result<(), String> {
+    format_of(path).map(|_| ())
+}
+
+enum Values {
+    F64(Vec<f64>),
+    Bool(Vec<bool>),
+}
+
+/// Columns: `t_s`, `p_<node>_kpa` (gauge), `valve_<name>` (command 0/1), `gamma_<name>`
+/// (open degree), `pump` (0/1), `pump_power_w`, `valves_power_w` (all valves; not `valve_…`,
+/// which a log reader takes for a valve command).
+fn columns(trace: &Trace, p_atm_pa: f64) -> Vec<(String, Values)> {
+    let mut cols = vec![("t_s".to_string(), Values::F64(trace.t_s.clone()))];
+    for (n, p) in trace.node_names.iter().zip(&trace.p_abs_pa) {
+        cols.push((
+            format!("p_{n}_kpa"),
+            Values::F64(p.iter().map(|p| (p - p_atm_pa) / 1e3).collect()),
+        ));
+    }
+    for (n, c) in trace.valve_names.iter().zip(&trace.command) {
+        cols.push((format!("valve_{n}"), Values::Bool(c.clone())));
+    }
+    for (n, g) in trace.valve_names.iter().zip(&trace.gamma) {
+        cols.push((format!("gamma_{n}"), Values::F64(g.clone())));
+    }
+    if !trace.pump_on.is_empty() {
+        cols.push(("pump".into(), Values::Bool(trace.pump_on.clone())));
+    }
+    if !trace.pump_power_w.is_empty() {
+        cols.push(("pump_power_w".into(), Values::F64(trace.pump_power_w.clone())));
+    }
+    if !trace.valve_power_w.is_empty() {
+        cols.push(("valves_power_w".into(), Values::F64(trace.valve_power_w.clone())));
+    }
+    cols
+}
+
+/// Writes the trace as CSV or Parquet, by the file's extension.
+pub fn write(path: &Path, trace: &Trace, p_atm_pa: f64) -> Result<(), String> {
+    let format = format_of(path)?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| format!("cannot create folder '{}': {e}", dir.display()))?;
+    }
+    let cols = columns(trace, p_atm_pa);
+    let result = match format {
+        Format::Csv => write_csv(path, &cols, trace.len()).map_err(|e| e.to_string()),
+        Format::Parquet => write_parquet(path, &cols).map_err(|e| e.to_string()),
+    };
+    result.map_err(|e| format!("trace file '{}': {e}", path.display()))
+}
+
+fn write_csv(path: &Path, cols: &[(String, Values)], rows: usize) -> Result<(), csv::Error> {
+    let mut w = csv::Writer::from_path(path)?;
+    w.write_record(cols.iter().map(|(n, _)| n.as_str()))?;
+    let mut row: Vec<String> = Vec::with_capacity(cols.len());
+    for i in 0..rows {
+        row.clear();
+        for (k, (_, v)) in cols.iter().enumerate() {
+            row.push(match v {
+                Values::F64(x) if k == 0 => format!("{:.6}", x[i]),
+                Values::F64(x) => format!("{:.4}", x[i]),
+                Values::Bool(b) => u8::from(b[i]).to_string(),
+            });
+        }
+        w.write_record(&row)?;
+    }
+    w.flush()?;
+    Ok(())
+}
+
+fn write_parquet(path: &Path, cols: &[(String, Values)]) -> Result<(), parquet::errors::ParquetError> {
+    use parquet::basic::{Repetition, Type as Physical};
+    let fields = cols
+        .iter()
+        .map(|(name, v)| {
+            let physical = match v {
+                Values::F64(_) => Physical::DOUBLE,
+                Values::Bool(_) => Physical::BOOLEAN,
+            };
+            Type::primitive_type_builder(name, physical)
+                .with_repetition(Repetition::REQUIRED)
+                .build()
+                .map(Arc::new)
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let schema = Arc::new(Type::group_type_builder("trace").with_fields(fields).build()?);
+    let props = Arc::new(
+        WriterProperties::builder()
+            .set_compression(parquet::basic::Compression::SNAPPY)
+            .build(),
+    );
+    let file = File::create(path).map_err(|e| parquet::errors::ParquetError::External(Box::new(e)))?;
+    let mut writer = SerializedFileWriter::new(file, schema, props)?;
+    let mut group = writer.next_row_group()?;
+    for (_, v) in cols {
+        let mut col = group
+            .next_column()?
+            .ok_or_else(|| parquet::errors::ParquetError::General("column count".into()))?;
+        match v {
+            Values::F64(x) => {
+                col.typed::<DoubleType>().write_batch(x, None, None)?;
+            }
+            Values::Bool(b) => {
+                col.typed::<BoolType>().write_batch(b, None, None)?;
+            }
+        }
+        col.close()?;
+    }
+    group.close()?;
+    writer.close()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::Field;
+
+    fn small_trace() -> Trace {
+        Trace {
+            node_names: vec!["tank".into(), "c1".into()],
+            valve_names: vec!["inlet1".into()],
+            t_s: vec![0.0, 0.001, 0.002],
+            p_abs_pa: vec![vec![226_325.0; 3], vec![101_325.0, 111_325.0, 121_325.0]],
+            command: vec![vec![true, true, false]],
+            gamma: vec![vec![0.0, 0.005, 0.01]],
+            pump_on: vec![false; 3],
+            pump_power_w: vec![0.0; 3],
+            valve_power_w: vec![2.5, 2.5, 0.0],
+            ..Trace::default()
+        }
+    }
+
+    #[test]
+    fn parquet_trace_reads_back_with_the_csv_columns_and_values() {
+        let dir = std::env::temp_dir().join(format!("airloop-trace-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.parquet");
+        write(&path, &small_trace(), 101_325.0).unwrap();
+        let reader = SerializedFileReader::new(File::open(&path).unwrap()).unwrap();
+        assert_eq!(reader.metadata().file_metadata().num_rows(), 3);
+        let rows: Vec<_> = reader.get_row_iter(None).unwrap().map(|r| r.unwrap()).collect();
+        let names: Vec<String> = rows[0].get_column_iter().map(|(n, _)| n.clone()).collect();
+        let mut csv_names: Vec<String> = columns(&small_trace(), 101_325.0).into_iter().map(|(n, _)| n).collect();
+        assert_eq!(names, std::mem::take(&mut csv_names));
+        let row2: Vec<&Field> = rows[2].get_column_iter().map(|(_, f)| f).collect();
+        assert_eq!(row2[2], &Field::Double(20.0)); // p_c1_kpa, gauge
+        assert_eq!(row2[3], &Field::Bool(false)); // valve_inlet1
+        assert!(check_path(Path::new("x.txt")).is_err());
+    }
+}
