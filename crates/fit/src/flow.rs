@@ -541,25 +541,13 @@ fn levenberg_marquardt(samples: &FlowSamples, start: Iso6358) -> Iso6358 {
 mod tests {
     use super::*;
 
+    /// The fit's coefficient order is the physics crate's evaluation order: a snippet's
+    /// coefficients mean the same polynomial to both.
     #[test]
-    fn quartic_index_follows_the_iso_md_order() {
-        let order = [
-            (0, 0),
-            (0, 1),
-            (1, 0),
-            (0, 2),
-            (1, 1),
-            (2, 0),
-            (0, 3),
-            (1, 2),
-            (2, 1),
-            (3, 0),
-        ];
-        for (n, (i, k)) in order.iter().enumerate() {
-            assert_eq!(quartic_index(*i, *k), n);
+    fn quartic_index_follows_the_model_crate_order() {
+        for (n, (i, k)) in airloop_model::flow::QUARTIC_EXPONENTS.iter().enumerate() {
+            assert_eq!(quartic_index(*i as usize, *k as usize), n);
         }
-        assert_eq!(quartic_index(4, 0), 14);
-        assert_eq!(quartic_index(0, 4), 10);
     }
 
     #[test]
@@ -592,5 +580,42 @@ mod tests {
             assert!((a - b).abs() < 1e-6 * law.mass_flow(p, 0.0));
         }
         assert_eq!(law.mass_flow(p, p), 0.0);
+    }
+}
+
+#[cfg(test)]
+mod cross_crate {
+    use super::QuarticFlow;
+
+    /// A fitted quartic handed to the simulator evaluates to the same Ψ there.
+    #[test]
+    fn fitted_quartic_evaluates_the_same_in_the_model_crate() {
+        // (x − y)·(c0 + c1·x + c2·y), the constrained form a fit produces, expanded into the
+        // 15-coefficient order [a00, a01, a10, a02, a11, a20, ...].
+        let (c0, c1, c2) = (2e-4, -3e-5, 4e-5);
+        let mut coefficients = [0.0; 15];
+        coefficients[2] = c0; // x
+        coefficients[1] = -c0; // y
+        coefficients[5] = c1; // x²
+        coefficients[4] = c2 - c1; // xy
+        coefficients[3] = -c2; // y²
+        let fit = QuarticFlow { coefficients };
+        let model = airloop_model::flow::Quartic {
+            coefficients,
+            p_high_range_pa: [0.0, 150e3],
+            p_low_range_pa: [0.0, 120e3],
+        };
+        let atm = 101_325.0;
+        for i in 0..15 {
+            for j in 0..=i {
+                let (ph, pl) = (atm + i as f64 * 10e3, atm + j as f64 * 8e3);
+                let (a, b) = (fit.eval(ph, pl), model.psi(ph - atm, pl - atm).q_kg_s);
+                assert!(
+                    (a - b).abs() <= 1e-15 + 1e-12 * a.abs(),
+                    "p_high {ph}, p_low {pl}: fit {a}, model {b}"
+                );
+            }
+        }
+        assert!(fit.eval(atm + 100e3, atm + 20e3) > 0.0);
     }
 }

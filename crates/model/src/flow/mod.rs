@@ -8,7 +8,7 @@ mod quartic;
 mod tabulated;
 
 pub use iso6358::Iso6358;
-pub use quartic::{QUARTIC_TERMS, Quartic};
+pub use quartic::{QUARTIC_EXPONENTS, QUARTIC_P_SCALE_PA, QUARTIC_TERMS, Quartic};
 pub use tabulated::TabulatedPsi;
 
 use serde::{Deserialize, Serialize};
