@@ -30,7 +30,7 @@ const COLORS: [RGBColor; 13] = [
 ];
 
 /// Black only for series 0 (the tank); the others cycle through the colours.
-fn color(i: usize) -> RGBColor {
+pub(crate) fn color(i: usize) -> RGBColor {
     if i == 0 {
         COLORS[0]
     } else {

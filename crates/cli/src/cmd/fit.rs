@@ -789,29 +789,9 @@ pub struct FitFigure {
     pub panels: Vec<Panel>,
 }
 
-const PALETTE: [RGBColor; 13] = [
-    RGBColor(0, 0, 0),
-    RGBColor(31, 119, 180),
-    RGBColor(214, 39, 40),
-    RGBColor(44, 160, 44),
-    RGBColor(255, 127, 14),
-    RGBColor(148, 103, 189),
-    RGBColor(140, 86, 75),
-    RGBColor(23, 190, 207),
-    RGBColor(227, 119, 194),
-    RGBColor(188, 189, 34),
-    RGBColor(127, 127, 127),
-    RGBColor(174, 199, 232),
-    RGBColor(255, 152, 150),
-];
-
-/// Colour `i`: 0 black, then a cycle of 12.
+/// Colour `i`: 0 black, then the cycle the other plots use.
 pub fn palette(i: usize) -> RGBColor {
-    if i == 0 {
-        PALETTE[0]
-    } else {
-        PALETTE[1 + (i - 1) % (PALETTE.len() - 1)]
-    }
+    crate::plot::color(i)
 }
 
 fn perr(e: impl std::fmt::Display) -> String {

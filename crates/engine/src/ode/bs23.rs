@@ -1,4 +1,4 @@
-use super::{OdeSystem, StepError, Stepper, Tolerances, Work, error_norm, initial_step};
+use super::{OdeSystem, StepError, Stepper, Tolerances, Work, adapt, error_norm, initial_step};
 
 /// Bogacki–Shampine 3(2) (MATLAB's `ode23`) with FSAL and cubic Hermite dense output: a
 /// cheaper step than Dormand–Prince, competitive at loose tolerances.
@@ -89,46 +89,18 @@ impl Stepper for Bs23 {
     }
 
     fn step<S: OdeSystem>(&mut self, sys: &mut S, t_max: f64) -> Result<f64, StepError<S::Error>> {
-        let mut h = self.h.min(self.tol.h_max_s);
-        loop {
-            let remaining = t_max - self.t;
-            let clamped = h >= remaining;
-            if clamped {
-                h = remaining;
-            }
-            if h < self.tol.h_min_s && !clamped {
-                return Err(StepError::StepTooSmall { t: self.t, h });
-            }
-            match self.attempt(sys, h) {
-                Ok(err) if err <= 1.0 => {
-                    self.t_prev = self.t;
-                    self.t = if clamped { t_max } else { self.t + h };
-                    std::mem::swap(&mut self.y_prev, &mut self.y);
-                    std::mem::swap(&mut self.y, &mut self.ynew);
-                    std::mem::swap(&mut self.f_prev, &mut self.k[0]);
-                    self.k.swap(0, 3); // FSAL
-                    self.work.steps += 1;
-                    let fac = if err == 0.0 {
-                        5.0
-                    } else {
-                        (0.9 * err.powf(-1.0 / 3.0)).clamp(0.2, 5.0)
-                    };
-                    self.h = if clamped { self.h.max(h * fac) } else { h * fac };
-                    return Ok(self.t);
-                }
-                Ok(err) => {
-                    self.work.rejected += 1;
-                    h *= (0.9 * err.powf(-1.0 / 3.0)).clamp(0.1, 0.9);
-                }
-                Err(e) => {
-                    self.work.rejected += 1;
-                    h *= 0.25;
-                    if h < self.tol.h_min_s {
-                        return Err(StepError::System(e));
-                    }
-                }
-            }
-        }
+        let (tol, t) = (self.tol, self.t);
+        let acc = adapt(&tol, t, t_max, self.h, 3.0, |h| self.attempt(sys, h))?;
+        self.t_prev = t;
+        self.t = if acc.clamped { t_max } else { t + acc.h };
+        std::mem::swap(&mut self.y_prev, &mut self.y);
+        std::mem::swap(&mut self.y, &mut self.ynew);
+        std::mem::swap(&mut self.f_prev, &mut self.k[0]);
+        self.k.swap(0, 3); // FSAL
+        self.work.steps += 1;
+        self.work.rejected += acc.rejected;
+        self.h = acc.next_h;
+        Ok(self.t)
     }
 
     fn t(&self) -> f64 {

@@ -1,4 +1,4 @@
-use super::{OdeSystem, StepError, Stepper, Tolerances, Work, error_norm, initial_step};
+use super::{OdeSystem, StepError, Stepper, Tolerances, Work, adapt, error_norm, initial_step};
 
 // Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, Table II.5.2).
 const C2: f64 = 1.0 / 5.0;
@@ -152,58 +152,28 @@ impl Stepper for Dopri5 {
     }
 
     fn step<S: OdeSystem>(&mut self, sys: &mut S, t_max: f64) -> Result<f64, StepError<S::Error>> {
-        let mut h = self.h.min(self.tol.h_max_s);
-        loop {
-            let remaining = t_max - self.t;
-            let clamped = h >= remaining;
-            if clamped {
-                h = remaining;
-            }
-            if h < self.tol.h_min_s && !clamped {
-                return Err(StepError::StepTooSmall { t: self.t, h });
-            }
-            match self.attempt(sys, h) {
-                Ok(err) if err <= 1.0 => {
-                    let n = self.y.len();
-                    for i in 0..n {
-                        let dy = self.ynew[i] - self.y[i];
-                        let bspl = h * self.k[0][i] - dy;
-                        self.rcont[0][i] = self.y[i];
-                        self.rcont[1][i] = dy;
-                        self.rcont[2][i] = bspl;
-                        self.rcont[3][i] = dy - h * self.k[6][i] - bspl;
-                        let k = &self.k;
-                        self.rcont[4][i] = h
-                            * (D1 * k[0][i] + D3 * k[2][i] + D4 * k[3][i] + D5 * k[4][i] + D6 * k[5][i] + D7 * k[6][i]);
-                    }
-                    self.t_prev = self.t;
-                    self.t = if clamped { t_max } else { self.t + h };
-                    std::mem::swap(&mut self.y, &mut self.ynew);
-                    self.k.swap(0, 6); // FSAL
-                    self.work.steps += 1;
-                    let fac = if err == 0.0 {
-                        5.0
-                    } else {
-                        (0.9 * err.powf(-0.2)).clamp(0.2, 5.0)
-                    };
-                    // A step cut short by t_max says nothing about the size the error allows.
-                    self.h = if clamped { self.h.max(h * fac) } else { h * fac };
-                    return Ok(self.t);
-                }
-                Ok(err) => {
-                    self.work.rejected += 1;
-                    h *= (0.9 * err.powf(-0.2)).clamp(0.1, 0.9);
-                }
-                Err(e) => {
-                    // A trial stage may leave the physical domain when the step is too long.
-                    self.work.rejected += 1;
-                    h *= 0.25;
-                    if h < self.tol.h_min_s {
-                        return Err(StepError::System(e));
-                    }
-                }
-            }
+        let (tol, t) = (self.tol, self.t);
+        let acc = adapt(&tol, t, t_max, self.h, 5.0, |h| self.attempt(sys, h))?;
+        let h = acc.h;
+        for i in 0..self.y.len() {
+            let dy = self.ynew[i] - self.y[i];
+            let bspl = h * self.k[0][i] - dy;
+            self.rcont[0][i] = self.y[i];
+            self.rcont[1][i] = dy;
+            self.rcont[2][i] = bspl;
+            self.rcont[3][i] = dy - h * self.k[6][i] - bspl;
+            let k = &self.k;
+            self.rcont[4][i] =
+                h * (D1 * k[0][i] + D3 * k[2][i] + D4 * k[3][i] + D5 * k[4][i] + D6 * k[5][i] + D7 * k[6][i]);
         }
+        self.t_prev = t;
+        self.t = if acc.clamped { t_max } else { t + h };
+        std::mem::swap(&mut self.y, &mut self.ynew);
+        self.k.swap(0, 6); // FSAL
+        self.work.steps += 1;
+        self.work.rejected += acc.rejected;
+        self.h = acc.next_h;
+        Ok(self.t)
     }
 
     fn t(&self) -> f64 {

@@ -109,3 +109,70 @@ pub(crate) fn initial_step<S: OdeSystem>(sys: &S, rtol: f64, y: &[f64], f: &[f64
     // Keep the local error of the first step near the tolerance: h ~ tol^(1/(order+1)).
     h.min(rtol.powf(1.0 / (order as f64 + 1.0)) * 0.1).max(1e-9)
 }
+
+/// An accepted step of an embedded method.
+pub(crate) struct Accepted {
+    /// Step size taken, s.
+    pub h: f64,
+    /// The step was cut to end exactly on `t_max`.
+    pub clamped: bool,
+    /// Proposal for the next step, s.
+    pub next_h: f64,
+    /// Attempts rejected before this one.
+    pub rejected: u64,
+}
+
+/// The step-size loop of the embedded methods (Hairer, Nørsett & Wanner II.4): tries
+/// `attempt(h)`, which returns the error norm, until it is ≤ 1; shrinks the step on a rejection
+/// and on a failed evaluation (a trial stage may leave the physical domain when the step is too
+/// long). `order` is the order of the error estimate plus one.
+pub(crate) fn adapt<E>(
+    tol: &Tolerances,
+    t: f64,
+    t_max: f64,
+    h_proposed: f64,
+    order: f64,
+    mut attempt: impl FnMut(f64) -> Result<f64, E>,
+) -> Result<Accepted, StepError<E>> {
+    let mut h = h_proposed.min(tol.h_max_s);
+    let mut rejected = 0;
+    loop {
+        let remaining = t_max - t;
+        let clamped = h >= remaining;
+        if clamped {
+            h = remaining;
+        }
+        if h < tol.h_min_s && !clamped {
+            return Err(StepError::StepTooSmall { t, h });
+        }
+        match attempt(h) {
+            Ok(err) if err <= 1.0 => {
+                let fac = if err == 0.0 {
+                    5.0
+                } else {
+                    (0.9 * err.powf(-1.0 / order)).clamp(0.2, 5.0)
+                };
+                // A step cut short by t_max says nothing about the size the error allows.
+                let next_h = if clamped { h_proposed.max(h * fac) } else { h * fac };
+                return Ok(Accepted {
+                    h,
+                    clamped,
+                    err,
+                    next_h,
+                    rejected,
+                });
+            }
+            Ok(err) => {
+                rejected += 1;
+                h *= (0.9 * err.powf(-1.0 / order)).clamp(0.1, 0.9);
+            }
+            Err(e) => {
+                rejected += 1;
+                h *= 0.25;
+                if h < tol.h_min_s {
+                    return Err(StepError::System(e));
+                }
+            }
+        }
+    }
+}
