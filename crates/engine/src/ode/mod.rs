@@ -157,7 +157,6 @@ pub(crate) fn adapt<E>(
                 return Ok(Accepted {
                     h,
                     clamped,
-                    err,
                     next_h,
                     rejected,
                 });
