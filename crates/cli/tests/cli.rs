@@ -1,38 +1,11 @@
 //! The `airloop` binary, run as a user runs it.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::*;
+
+use std::path::Path;
 
 use serde_json::Value;
-
-fn airloop(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_airloop"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the airloop binary starts")
-}
-
-/// A fresh scratch folder per test (tests run in parallel).
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("airloop-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn json(o: &Output) -> Value {
-    assert!(o.status.success(), "exit {:?}: {}", o.status, stderr(o));
-    serde_json::from_str(&stdout(o)).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {}", stdout(o)))
-}
 
 fn result<'a>(v: &'a Value, mechanism: &str) -> &'a Value {
     v["results"]
@@ -51,7 +24,7 @@ fn non_empty(path: &Path) -> Vec<u8> {
 
 #[test]
 fn json_compare_shows_iear_faster_and_cheaper_than_dido() {
-    let d = scratch("json-compare");
+    let d = scratch("cli", "json-compare");
     // The full 60 s: IEAR's tank needs more than 10 s to leave its initial 125 kPa behind.
     let v = json(&airloop(&d, &["--json", "compare", "--no-plots"]));
     assert_eq!(v["system"], "double_bellows");
@@ -66,7 +39,7 @@ fn json_compare_shows_iear_faster_and_cheaper_than_dido() {
 
 #[test]
 fn no_arguments_compares_prints_a_table_and_names_the_plot_folder() {
-    let d = scratch("no-args");
+    let d = scratch("cli", "no-args");
     let o = airloop(&d, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
     let out = stdout(&o);
@@ -87,7 +60,7 @@ fn no_arguments_compares_prints_a_table_and_names_the_plot_folder() {
 
 #[test]
 fn run_json_has_every_result_field() {
-    let d = scratch("run-json");
+    let d = scratch("cli", "run-json");
     let v = json(&airloop(
         &d,
         &[
@@ -129,7 +102,7 @@ fn run_json_has_every_result_field() {
 
 #[test]
 fn sweep_writes_one_csv_row_per_run_and_both_plots() {
-    let d = scratch("sweep");
+    let d = scratch("cli", "sweep");
     let o = airloop(
         &d,
         &[
@@ -162,7 +135,7 @@ fn sweep_writes_one_csv_row_per_run_and_both_plots() {
 
 #[test]
 fn design_for_three_channels_counts_table_s2() {
-    let d = scratch("design");
+    let d = scratch("cli", "design");
     let v = json(&airloop(&d, &["design", "--channels", "3", "--json"]));
     let s = v["strategies"].as_array().unwrap();
     let by = |name: &str| s.iter().find(|c| c["strategy"] == name).unwrap();
@@ -183,7 +156,7 @@ fn design_for_three_channels_counts_table_s2() {
 
 #[test]
 fn a_bad_pressure_is_refused_with_a_clear_message_and_a_failure_code() {
-    let d = scratch("bad-p");
+    let d = scratch("cli", "bad-p");
     let o = airloop(&d, &["run", "double_bellows", "--p-high", "75kPax"]);
     assert!(!o.status.success());
     let e = stderr(&o);
@@ -238,7 +211,7 @@ fn square_wave_log(nan_at_sample: Option<usize>) -> String {
 
 #[test]
 fn analyze_gives_the_indicators_of_a_known_log() {
-    let d = scratch("analyze");
+    let d = scratch("cli", "analyze");
     std::fs::write(d.join("log.csv"), square_wave_log(None)).unwrap();
     let v = json(&airloop(&d, &["analyze", "log.csv", "--valve-power", "1.5W", "--json"]));
     let r = &v["results"][0];
@@ -252,7 +225,7 @@ fn analyze_gives_the_indicators_of_a_known_log() {
 
 #[test]
 fn analyze_of_a_log_with_nan_fails_naming_the_row() {
-    let d = scratch("analyze-nan");
+    let d = scratch("cli", "analyze-nan");
     // Sample 5 is on file line 7 (header = line 1).
     std::fs::write(d.join("log.csv"), square_wave_log(Some(5))).unwrap();
     let o = airloop(&d, &["analyze", "log.csv"]);
@@ -263,7 +236,7 @@ fn analyze_of_a_log_with_nan_fails_naming_the_row() {
 
 #[test]
 fn a_simulated_trace_reads_back_through_analyze_with_the_same_frequency() {
-    let d = scratch("roundtrip");
+    let d = scratch("cli", "roundtrip");
     let run = json(&airloop(
         &d,
         &[
@@ -286,7 +259,7 @@ fn a_simulated_trace_reads_back_through_analyze_with_the_same_frequency() {
 
 #[test]
 fn run_plots_are_written_in_the_format_the_extension_names() {
-    let d = scratch("plots");
+    let d = scratch("cli", "plots");
     let o = airloop(
         &d,
         &[
@@ -327,7 +300,7 @@ fn run_plots_are_written_in_the_format_the_extension_names() {
 
 #[test]
 fn stats_groups_repeats_and_propagates_the_error_of_e() {
-    let d = scratch("stats");
+    let d = scratch("cli", "stats");
     let csv = "mechanism,frequency_hz,tank_pressure_kpa,valve_power_w,pump_power_w\n\
                dido,0.48,74,2,8\ndido,0.50,74,2,8\ndido,0.49,74,2,8\n\
                iear,0.98,75,2,8\niear,1.00,75,2,8\n";
@@ -348,7 +321,7 @@ fn stats_groups_repeats_and_propagates_the_error_of_e() {
 
 #[test]
 fn systems_lists_the_default_and_show_resolves_it() {
-    let d = scratch("systems");
+    let d = scratch("cli", "systems");
     let o = airloop(&d, &["systems"]);
     assert!(stdout(&o).lines().next().unwrap().starts_with("double_bellows"));
     let o = airloop(&d, &["show", "double_bellows", "--resolved", "--json"]);

@@ -2,35 +2,13 @@
 //! through the binary (the rig's truth must come back out of the fit), snippets that are TOML,
 //! plots that are written, and bad logs that fail naming the row and column.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::*;
+
+use std::path::Path;
+use std::process::Output;
 
 use serde_json::Value;
-
-fn airloop(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_airloop"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the airloop binary starts")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("airloop-fit-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn json(o: &Output) -> Value {
-    assert!(o.status.success(), "exit {:?}: {}", o.status, stderr(o));
-    let out = String::from_utf8_lossy(&o.stdout);
-    serde_json::from_str(&out).unwrap_or_else(|e| panic!("stdout is not JSON ({e}): {out}"))
-}
 
 fn num(v: &Value, path: &[&str]) -> f64 {
     let mut x = v;
@@ -76,7 +54,7 @@ fn fails_naming(o: &Output, parts: &[&str]) {
 
 #[test]
 fn rig_pump_then_fit_pump_recovers_free_flow_and_dead_head_within_one_percent() {
-    let d = scratch("pump");
+    let d = scratch("fit-cli", "pump");
     let rig = json(&airloop(
         &d,
         &[
@@ -129,7 +107,7 @@ fn rig_pump_then_fit_pump_recovers_free_flow_and_dead_head_within_one_percent() 
 
 #[test]
 fn rig_flow_then_fit_flow_recovers_iso6358_c_within_one_percent_and_b_within_0_02() {
-    let d = scratch("flow");
+    let d = scratch("fit-cli", "flow");
     let rig = json(&airloop(
         &d,
         &["rig", "flow", "--noise", "0.05kPa", "--out", "flow.csv", "--json"],
@@ -177,7 +155,7 @@ fn rig_flow_then_fit_flow_recovers_iso6358_c_within_one_percent_and_b_within_0_0
 
 #[test]
 fn rig_valve_then_fit_valve_recovers_tau_on_and_tau_off_within_5_ms() {
-    let d = scratch("valve");
+    let d = scratch("fit-cli", "valve");
     let rig = json(&airloop(
         &d,
         &[
@@ -242,7 +220,7 @@ fn rig_valve_then_fit_valve_recovers_tau_on_and_tau_off_within_5_ms() {
 
 #[test]
 fn bad_arguments_are_errors_that_name_the_argument() {
-    let d = scratch("args");
+    let d = scratch("fit-cli", "args");
     let o = airloop(&d, &["rig", "pump", "--tank-volume", "1", "--out", "p.csv"]);
     fails_naming(&o, &["--tank-volume", "unit is missing"]);
     let o = airloop(&d, &["rig", "valve", "--pulses", "0.05s..0.25s", "--out", "v.csv"]);
@@ -263,7 +241,7 @@ fn bad_arguments_are_errors_that_name_the_argument() {
 
 #[test]
 fn calibrate_on_a_run_trace_recovers_the_systems_pump_free_flow_within_two_percent() {
-    let d = scratch("calibrate");
+    let d = scratch("fit-cli", "calibrate");
     let o = airloop(
         &d,
         &[

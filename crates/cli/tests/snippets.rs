@@ -2,35 +2,24 @@
 //! → a Double Bellows whose pump, flow law and valve timing all come from fits, which then
 //! runs and gives the frequency of the rig's truth (the §14 system, 0.754 Hz under IEAR).
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+use common::*;
 
-fn airloop(dir: &Path, args: &[&str]) -> Output {
-    let o = Command::new(env!("CARGO_BIN_EXE_airloop"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("binary starts");
-    assert!(
-        o.status.success(),
-        "airloop {args:?}: {}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+use std::path::Path;
+use std::process::Output;
+
+/// Runs airloop and insists that it succeeds.
+fn ok(dir: &Path, args: &[&str]) -> Output {
+    let o = airloop(dir, args);
+    assert!(o.status.success(), "airloop {args:?}: {}", stderr(&o));
     o
-}
-
-fn scratch() -> PathBuf {
-    let d = std::env::temp_dir().join(format!("airloop-snippets-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 #[test]
 fn fitted_snippets_make_a_system_that_runs_like_the_truth() {
-    let d = scratch();
-    airloop(&d, &["rig", "pump", "--out", "pump.csv"]);
-    airloop(
+    let d = scratch("snippets", "fitted");
+    ok(&d, &["rig", "pump", "--out", "pump.csv"]);
+    ok(
         &d,
         &[
             "fit",
@@ -43,8 +32,8 @@ fn fitted_snippets_make_a_system_that_runs_like_the_truth() {
             "pump.toml",
         ],
     );
-    airloop(&d, &["rig", "flow", "--out", "flow.csv"]);
-    airloop(
+    ok(&d, &["rig", "flow", "--out", "flow.csv"]);
+    ok(
         &d,
         &[
             "fit",
@@ -58,8 +47,8 @@ fn fitted_snippets_make_a_system_that_runs_like_the_truth() {
             "flow.toml",
         ],
     );
-    airloop(&d, &["rig", "valve", "--out", "valve.csv"]);
-    airloop(
+    ok(&d, &["rig", "valve", "--out", "valve.csv"]);
+    ok(
         &d,
         &[
             "fit",
@@ -86,7 +75,7 @@ fn fitted_snippets_make_a_system_that_runs_like_the_truth() {
     // The valve fit knows the timing, not the coil: the user adds the electric power.
     system += "power = \"2.5 W\"\n";
     std::fs::write(d.join("fitted.toml"), system).unwrap();
-    let out = airloop(&d, &["run", "fitted.toml", "--duration", "60s", "--json"]);
+    let out = ok(&d, &["run", "fitted.toml", "--duration", "60s", "--json"]);
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let r = &v["results"][0];
     assert_eq!(r["steady"], true, "{r}");
