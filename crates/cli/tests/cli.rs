@@ -155,6 +155,25 @@ fn design_for_three_channels_counts_table_s2() {
 }
 
 #[test]
+fn design_by_simulation_shows_iear_ahead_for_three_channels() {
+    let d = scratch("cli", "design-sim");
+    let v = json(&airloop(&d, &["design", "--channels", "3", "--simulate", "--json"]));
+    let rows = v["simulated"].as_array().unwrap();
+    let f = |m: &str| {
+        rows.iter().find(|r| r["mechanism"] == m).unwrap()["frequency_hz"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(f("iear") > 1.2 * f("dido"), "IEAR {} vs DIDO {}", f("iear"), f("dido"));
+    let o = airloop(&d, &["design", "--channels", "20", "--simulate"]);
+    assert!(
+        !o.status.success() && stderr(&o).contains("2 to 16 channels"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
 fn a_bad_pressure_is_refused_with_a_clear_message_and_a_failure_code() {
     let d = scratch("cli", "bad-p");
     let o = airloop(&d, &["run", "double_bellows", "--p-high", "75kPax"]);

@@ -14,6 +14,7 @@
 //! assert!(r.row.steady && r.row.frequency_hz > 0.3);
 //! ```
 
+pub mod design;
 mod experiment;
 mod sweep;
 

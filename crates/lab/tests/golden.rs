@@ -249,3 +249,31 @@ fn a_quartic_flow_law_used_outside_its_fitted_domain_is_flagged() {
         r.row.note
     );
 }
+
+#[test]
+fn iear_gains_on_every_simulated_channel_count() {
+    let template = shipped("double_bellows");
+    let mut last_dido = f64::INFINITY;
+    for n in [2, 3, 4, 6] {
+        let sys = airloop_lab::design::bellows_ring(n, &template).unwrap();
+        assert_eq!(
+            sys.network.valves.len(),
+            3 * n,
+            "inlet, outlet and one rhythm link per channel"
+        );
+        let d = row(&sys, Mechanism::Dido, 75.0, 10.0);
+        let i = row(&sys, Mechanism::Iear, 75.0, 10.0);
+        assert!(
+            i.frequency_hz > d.frequency_hz && i.energy_mwh_per_cycle < d.energy_mwh_per_cycle,
+            "n = {n}"
+        );
+        // A cycle inflates every channel once: more channels, longer cycles on the same pump.
+        assert!(d.frequency_hz < last_dido, "n = {n}: {} Hz", d.frequency_hz);
+        last_dido = d.frequency_hz;
+    }
+    // n = 2 is the template itself.
+    let two = airloop_lab::design::bellows_ring(2, &template).unwrap();
+    let a = row(&two, Mechanism::Dido, 75.0, 10.0).frequency_hz;
+    let b = row(&template, Mechanism::Dido, 75.0, 10.0).frequency_hz;
+    assert!((a - b).abs() < 1e-9 * b, "{a} vs {b}");
+}
