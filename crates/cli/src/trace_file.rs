@@ -44,8 +44,11 @@ enum Values {
 }
 
 /// Columns: `t_s`, `p_<node>_kpa` (gauge), `valve_<name>` (command 0/1), `gamma_<name>`
-/// (open degree), `pump` (0/1), `pump_power_w`, `valves_power_w` (all valves; not `valve_…`,
-/// which a log reader takes for a valve command).
+/// (open degree), `volume_<node>_ml`, `theta_<actuator>_deg` (bending angle),
+/// `flow_<passage>_g_s` (signed mass flow, positive from `from` to `to`), `pump` (0/1),
+/// `pump_power_w`, `valves_power_w` (all valves; not `valve_…`, which a log reader takes for a
+/// valve command). The log reader of `airloop analyze` ignores the volume, angle and flow
+/// columns.
 fn columns(trace: &Trace, p_atm_pa: f64) -> Vec<(String, Values)> {
     let mut cols = vec![("t_s".to_string(), Values::F64(trace.t_s.clone()))];
     for (n, p) in trace.node_names.iter().zip(&trace.p_abs_pa) {
@@ -59,6 +62,24 @@ fn columns(trace: &Trace, p_atm_pa: f64) -> Vec<(String, Values)> {
     }
     for (n, g) in trace.valve_names.iter().zip(&trace.gamma) {
         cols.push((format!("gamma_{n}"), Values::F64(g.clone())));
+    }
+    for (n, v) in trace.node_names.iter().zip(&trace.volume_m3) {
+        cols.push((
+            format!("volume_{n}_ml"),
+            Values::F64(v.iter().map(|v| v * 1e6).collect()),
+        ));
+    }
+    for (n, th) in trace.actuator_names.iter().zip(&trace.theta_rad) {
+        cols.push((
+            format!("theta_{n}_deg"),
+            Values::F64(th.iter().map(|t| t.to_degrees()).collect()),
+        ));
+    }
+    for (n, q) in trace.passage_names.iter().zip(&trace.passage_flow_kg_s) {
+        cols.push((
+            format!("flow_{n}_g_s"),
+            Values::F64(q.iter().map(|q| q * 1e3).collect()),
+        ));
     }
     if !trace.pump_on.is_empty() {
         cols.push(("pump".into(), Values::Bool(trace.pump_on.clone())));

@@ -39,7 +39,7 @@ pub struct RunArgs {
     pub dp: Option<f64>,
     #[command(flatten)]
     pub settings: RunSettings,
-    /// Write the whole trace (pressures, valve commands and Γ, pump) to FILE.csv or FILE.parquet
+    /// Write the whole trace (pressures, valve commands and Γ, volumes, bending, flows, pump) to FILE.csv or FILE.parquet
     #[arg(long, value_name = "FILE.csv|FILE.parquet")]
     pub trace: Option<PathBuf>,
     /// Plot pressures to this file (.svg or .png) and the valve chart beside it
