@@ -136,6 +136,10 @@ impl PhaseController {
 }
 
 impl Controller for PhaseController {
+    fn sizes(&self) -> Option<(usize, usize)> {
+        Some((self.n_nodes(), self.n_valves()))
+    }
+
     fn update(&mut self, t_s: f64, p_abs_pa: &[f64], cmd: &mut Commands) {
         cmd.valves.fill(false);
         if self.stall.is_some() {

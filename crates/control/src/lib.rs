@@ -208,6 +208,13 @@ pub trait Controller {
     fn next_deadline(&self, _t_s: f64) -> Option<f64> {
         None
     }
+
+    /// How many sensors the controller reads and how many valves it drives (the lengths of
+    /// the slices `update` indexes), so that a host can refuse a mismatched plant instead of
+    /// failing mid-run. `None` if it adapts to any size.
+    fn sizes(&self) -> Option<(usize, usize)> {
+        None
+    }
 }
 
 #[cfg(test)]

@@ -374,12 +374,12 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
 
     fn go(mut self) -> Result<Outcome, SimError> {
         let n = self.n();
-        let (cv, cs) = (self.cmd.valves.len(), n);
-        let _ = cs;
-        if cv != self.net.valves.len() {
+        if let Some((sensors, valves)) = self.ctrl.sizes()
+            && (sensors > n || valves > self.net.valves.len())
+        {
             return Err(SimError::Mismatch {
-                controller: cv,
-                sensors: n,
+                controller: valves,
+                sensors,
                 valves: self.net.valves.len(),
                 nodes: n,
             });

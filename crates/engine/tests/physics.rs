@@ -277,3 +277,22 @@ fn a_chamber_volume_reaching_zero_is_an_error_naming_the_chamber() {
         other => panic!("expected a vanishing-volume error, got {other}"),
     }
 }
+
+#[test]
+fn a_controller_built_for_a_bigger_plant_is_refused_before_the_run() {
+    // The reference controller drives six valves; a one-valve tank cannot host it.
+    let net = venting_tank(1e-3, 200e3, iso(0.15, 0.3), ValveTiming::Ideal);
+    let mut ctl = airloop_engine::reference::controller(airloop_control::Mechanism::Iear);
+    let err = simulate(&net, &mut ctl, &Options::default()).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            SimError::Mismatch {
+                controller: 6,
+                valves: 1,
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
