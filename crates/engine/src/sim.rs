@@ -214,6 +214,8 @@ struct Run<'a, C, S> {
     trace: Option<Trace>,
     next_out: u64,
     ybuf: Vec<f64>,
+    /// Pressures of one actuator's chambers, for its bending angle.
+    chamber_p: Vec<f64>,
     switches: u64,
     events: u64,
 }
@@ -243,6 +245,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                 .record_hz
                 .map_or(0, |r| (opts.record_from_s.max(0.0) * r).ceil() as u64),
             ybuf: vec![0.0; Plant::state_dim(net)],
+            chamber_p: vec![0.0; net.actuators.iter().map(|a| a.chambers.len()).max().unwrap_or(0)],
             switches: 0,
             events: 0,
         }
@@ -348,8 +351,11 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                     tr.volume_m3[i].push(self.plant.ws.volumes[i]);
                 }
                 for (a, act) in self.net.actuators.iter().enumerate() {
-                    let pa: Vec<f64> = act.chambers.iter().map(|&c| p[c]).collect();
-                    tr.theta_rad[a].push(act.model.bending(&pa, self.net.air.p_atm_pa).theta_rad);
+                    let pa = &mut self.chamber_p[..act.chambers.len()];
+                    for (x, &c) in pa.iter_mut().zip(&act.chambers) {
+                        *x = p[c];
+                    }
+                    tr.theta_rad[a].push(act.model.bending(pa, self.net.air.p_atm_pa).theta_rad);
                 }
                 let mut valve_w = 0.0;
                 for v in 0..self.net.valves.len() {
