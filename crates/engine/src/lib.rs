@@ -5,7 +5,26 @@
 //!   quadratures;
 //! - [`sim`]: the loop that interleaves integration with controller actions, in sampled or
 //!   event-located mode, stepping onto every valve kink;
-//! - [`record`]: the trace, mass account and energy totals a run leaves.
+//! - [`record`]: the trace, mass account and energy totals a run leaves;
+//! - [`reference`]: the MODEL.md §14 Double Bellows built in Rust, for tests and benchmarks.
+//!
+//! ```
+//! use airloop_control::Mechanism;
+//! use airloop_engine::reference::{controller, double_bellows_s14};
+//! use airloop_engine::{Mode, Options, simulate};
+//!
+//! // 10 s of the §14 Double Bellows under IEAR, the controller acting at the exact
+//! // threshold crossings, with a 100 Hz trace.
+//! let net = double_bellows_s14();
+//! let mut ctl = controller(Mechanism::Iear);
+//! let opts = Options { duration_s: 10.0, mode: Mode::EventLocated, record_hz: Some(100.0), ..Options::default() };
+//! let out = simulate(&net, &mut ctl, &opts).unwrap();
+//! assert!(out.cycles >= 8);
+//! // Air is only pumped in or vented out: the books balance to the integration tolerance
+//! // (5e-6 at the default rtol = 1e-6; the air mass p·V(p) is not linear in the state).
+//! assert!(out.mass.relative_imbalance().abs() < 2e-5);
+//! assert_eq!(out.trace.unwrap().len(), 1001);
+//! ```
 
 pub mod ode;
 pub mod plant;
