@@ -86,16 +86,44 @@ fn iear_is_faster_and_cheaper_than_dido_at_every_working_pressure() {
 fn iear_beats_dido_for_each_recirculation_stop_difference() {
     let sys = shipped("double_bellows");
     let d = row(&sys, Mechanism::Dido, 75.0, 10.0);
-    let mut last_f = f64::INFINITY;
-    for dp in [5.0, 10.0, 15.0] {
-        let i = row(&sys, Mechanism::Iear, 75.0, dp);
+    let slow: Vec<ResultRow> = [5.0, 10.0, 15.0]
+        .iter()
+        .map(|dp| row(&sys, Mechanism::Iear, 75.0, *dp))
+        .collect();
+    for i in &slow {
         assert!(
             i.frequency_hz > d.frequency_hz && i.energy_mwh_per_cycle < d.energy_mwh_per_cycle,
-            "Δp = {dp}"
+            "{i:?}"
         );
-        // A larger Δp stops recirculation earlier: less air is passed on, so the cycle is slower.
-        assert!(i.frequency_hz < last_f, "Δp = {dp}: f = {}", i.frequency_hz);
-        last_f = i.frequency_hz;
+    }
+    // With the S40/S41 valves (τ = 0.2 s) the link keeps conducting after its command ends, so
+    // Δp hardly matters (docs/findings/dp.md) ...
+    let spread = |rows: &[ResultRow]| {
+        let f: Vec<f64> = rows.iter().map(|r| r.frequency_hz).collect();
+        (f.iter().cloned().fold(f64::MIN, f64::max) - f.iter().cloned().fold(f64::MAX, f64::min)) / f[0]
+    };
+    assert!(
+        spread(&slow) < 0.01,
+        "Δp moves f by {:.3} with slow valves",
+        spread(&slow)
+    );
+    // ... while with instant valves recirculation stops at Δp: a smaller Δp recovers more air.
+    let mut ideal = sys.clone();
+    for v in &mut ideal.network.valves {
+        v.timing = airloop_model::ValveTiming::Ideal;
+    }
+    let fast: Vec<ResultRow> = [5.0, 10.0, 15.0]
+        .iter()
+        .map(|dp| row(&ideal, Mechanism::Iear, 75.0, *dp))
+        .collect();
+    for w in fast.windows(2) {
+        assert!(
+            w[1].frequency_hz < 0.97 * w[0].frequency_hz,
+            "ideal valves: {:?} → {:?}",
+            w[0].dp_kpa,
+            w[1].dp_kpa
+        );
+        assert!(w[1].energy_mwh_per_cycle > w[0].energy_mwh_per_cycle);
     }
 }
 
