@@ -16,6 +16,11 @@
 //! The engine is run in [`Mode::EventLocated`] by default: with a 1 kHz sampled controller the
 //! switching times move in 1 ms jumps as a parameter changes, which makes the residual a staircase
 //! that finite differences cannot differentiate.
+//!
+//! Start close, or fit a short window: parameters that shift the timing of every later cycle
+//! (the tank volume changes when the pump switches) make the residual of a long trace
+//! multimodal. In the twin tests, a tank volume 10 % off converges on a 3 s window but ends in a
+//! local minimum over 6 s.
 
 use airloop_control::Controller;
 use airloop_engine::{Mode, Options, SimError, Trace, simulate};
