@@ -12,10 +12,10 @@
 //! | valve open degree `Γ(t)`, `τ_ON`, `τ_OFF` | [`valve`] | S39–S41 |
 //! | TOML snippets of the results | [`snippet`] | |
 //! | virtual rig: the bench procedures simulated with the engine, as logs | [`rig`] | S35, S37, S39–S41 |
-//! | calibration of network parameters against a measured trace (Levenberg–Marquardt) | [`calibrate`] | |
+//! | calibration of network parameters against a measured trace (Levenberg–Marquardt) | [`calibrate`](mod@calibrate) | |
 //!
 //! The fits depend on no other airloop crate: results are plain structs. Only [`rig`] and
-//! [`calibrate`] use the model and the engine. Inside, everything is
+//! [`calibrate`](mod@calibrate) use the model and the engine. Inside, everything is
 //! SI with absolute pressure (Pa, m³, kg/s, s, W); logs and snippets use gauge kPa. The mass-flow
 //! convention of the seed's `ξ` is `R_s·T` ([`units::R_S_T`]): `Q = V/(R_s T)·dp/dt` in kg/s.
 //!
