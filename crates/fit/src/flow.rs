@@ -227,18 +227,9 @@ pub fn fit_quartic(samples: &FlowSamples) -> Result<QuarticFit, FitError> {
         }
     }
     let model = QuarticFlow { coefficients: a };
-    let mut acc = QualityAcc::default();
-    for ((&ph, &pl), &q) in samples
-        .p_high_pa
-        .iter()
-        .zip(&samples.p_low_pa)
-        .zip(&samples.mass_flow_kg_s)
-    {
-        acc.push(q, model.eval(ph, pl));
-    }
     Ok(QuarticFit {
+        quality: quality_of(samples, |ph, pl| model.eval(ph, pl)),
         model,
-        quality: acc.finish(),
         domain: samples.domain(),
     })
 }
@@ -451,18 +442,9 @@ pub fn fit_iso6358(samples: &FlowSamples, options: Iso6358Options) -> Result<Iso
             ),
         });
     }
-    let mut acc = QualityAcc::default();
-    for ((&ph, &pl), &q) in samples
-        .p_high_pa
-        .iter()
-        .zip(&samples.p_low_pa)
-        .zip(&samples.mass_flow_kg_s)
-    {
-        acc.push(q, model.mass_flow(ph, pl));
-    }
     Ok(Iso6358Fit {
+        quality: quality_of(samples, |ph, pl| model.mass_flow(ph, pl)),
         model,
-        quality: acc.finish(),
         domain: samples.domain(),
     })
 }
@@ -535,6 +517,20 @@ fn levenberg_marquardt(samples: &FlowSamples, start: Iso6358) -> Iso6358 {
         }
     }
     model
+}
+
+/// R², RMS error and count of a fitted flow function over the samples it was fitted on.
+fn quality_of(samples: &FlowSamples, psi: impl Fn(f64, f64) -> f64) -> FitQuality {
+    let mut acc = QualityAcc::default();
+    for ((&ph, &pl), &q) in samples
+        .p_high_pa
+        .iter()
+        .zip(&samples.p_low_pa)
+        .zip(&samples.mass_flow_kg_s)
+    {
+        acc.push(q, psi(ph, pl));
+    }
+    acc.finish()
 }
 
 #[cfg(test)]
