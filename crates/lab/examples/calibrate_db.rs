@@ -5,8 +5,11 @@ use airloop_lab::{Experiment, reference_system, run};
 use airloop_model::Curve;
 
 fn main() {
+    // Arguments: free flow (L/min), valve power (W), pump power at zero rise (W) and its slope
+    // (W per 100 kPa); defaults are the shipped calibration.
     let args: Vec<f64> = std::env::args().skip(1).filter_map(|a| a.parse().ok()).collect();
-    let (lpm, valve_w, p0, slope) = (args[0], args[1], args[2], args[3]);
+    let arg = |i: usize, default: f64| args.get(i).copied().unwrap_or(default);
+    let (lpm, valve_w, p0, slope) = (arg(0, 2.75), arg(1, 2.5), arg(2, 8.2), arg(3, 4.0));
     let mut sys = reference_system();
     let rho = sys.network.air.rho_normal();
     sys.network.pumps[0].flow = Curve::Linear {
