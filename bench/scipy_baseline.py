@@ -3,7 +3,7 @@
 
 This is what a user would write with scipy instead of using airloop. It serves two purposes:
 a speed baseline for the Rust engine, and an independent cross-check of the physics (it shares
-no code with the Rust crates; formulas are re-typed from ../shared/MODEL.md (with the
+no code with the Rust crates; formulas are re-typed from docs/model.md (with the
 laminar ISO 6358 form documented in crates/model/src/flow/iso6358.rs; equation numbers refer to the paper's Supporting Information).
 
 Two ways of driving solve_ivp:

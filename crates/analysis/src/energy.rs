@@ -1,4 +1,4 @@
-//! Pneumatic energy account (EXTENSION, MODEL.md §9): where the isothermal exergy of the air
+//! Pneumatic energy account (EXTENSION, docs/model.md §9): where the isothermal exergy of the air
 //! goes in a cycle.
 //!
 //! Air of mass dm at absolute pressure p and the ambient temperature T can do at most

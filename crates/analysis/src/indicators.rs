@@ -1,4 +1,4 @@
-//! Performance indicators of main-text Table 1 over a steady window (MODEL.md §9).
+//! Performance indicators of main-text Table 1 over a steady window (docs/model.md §9).
 
 use serde::Serialize;
 

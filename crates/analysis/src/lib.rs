@@ -9,7 +9,7 @@
 //! Units: SI inside (time s, absolute pressure Pa, power W, mass flow kg/s, energy J); gauge kPa
 //! and mWh/cycle (1 mWh = 3.6 J) only where a field name says so.
 //!
-//! ## Pipeline (MODEL.md §9)
+//! ## Pipeline (docs/model.md §9)
 //!
 //! 1. **Cycles** ([`CycleSource`]): explicit start times (a simulator knows them), else the
 //!    rising edges of a valve command (default: the first inlet valve, by name `inlet…`, `in_…`

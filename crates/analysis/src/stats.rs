@@ -1,4 +1,4 @@
-//! Repeat statistics over n runs of one working condition (Supplementary Note 13, MODEL.md §10).
+//! Repeat statistics over n runs of one working condition (Supplementary Note 13, docs/model.md §10).
 
 use std::io;
 use std::path::Path;
@@ -81,7 +81,7 @@ fn mean_std(x: impl Iterator<Item = f64> + Clone) -> MeanStd {
 /// σ_e = √((σ_f/f̄)² + (P̄·σ_P/f̄²)²), which swaps σ_f and σ_P. That expression is not even
 /// an energy: its first term σ_f/f̄ is dimensionless and its second P̄·σ_P/f̄² is W²·s². The
 /// first-order Taylor expansion of e(P, f) = P/f about (P̄, f̄) gives the form above, and a
-/// Monte-Carlo check in the tests agrees with it (MODEL.md §10).
+/// Monte-Carlo check in the tests agrees with it (docs/model.md §10).
 pub fn energy_per_cycle_std(power_mean_w: f64, power_std_w: f64, frequency_mean_hz: f64, frequency_std_hz: f64) -> f64 {
     let f = frequency_mean_hz;
     ((power_std_w / f).powi(2) + (power_mean_w * frequency_std_hz / (f * f)).powi(2)).sqrt()

@@ -1,4 +1,4 @@
-//! Steady-state detection (MODEL.md §9): the cycle period and the per-cycle mean tank pressure
+//! Steady-state detection (docs/model.md §9): the cycle period and the per-cycle mean tank pressure
 //! must have stopped changing over a trailing window before indicators are reported as steady.
 
 use std::fmt;

@@ -12,7 +12,7 @@ pub const MAX_RANGE_POINTS: usize = 10_000;
 
 use airloop_config::units as cfg;
 
-/// Atmosphere for `abs` pressures given on the command line (MODEL.md §2).
+/// Atmosphere for `abs` pressures given on the command line (docs/model.md §2).
 const P_ATM_PA: f64 = 101_325.0;
 
 /// A gauge pressure, Pa: `75kPa`, `0.75bar`, `75000Pa`; `176kPa abs` is converted to gauge.

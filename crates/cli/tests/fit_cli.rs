@@ -65,7 +65,7 @@ fn rig_pump_then_fit_pump_recovers_free_flow_and_dead_head_within_one_percent() 
         num(&rig, &["truth", "free_flow_l_min"]),
         num(&rig, &["truth", "zero_at_kpa"]),
     );
-    assert_eq!((q_true, p0_true), (3.0, 200.0), "MODEL.md §14 defaults");
+    assert_eq!((q_true, p0_true), (3.0, 200.0), "docs/model.md §14 defaults");
     let fit = json(&airloop(
         &d,
         &[

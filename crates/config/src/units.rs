@@ -1,4 +1,4 @@
-//! Quantities with units at the edges (MODEL.md §2), converted to SI once, here.
+//! Quantities with units at the edges (docs/model.md §2), converted to SI once, here.
 //!
 //! A quantity is a string `"<number> <unit>"` (the blank is optional): `"75 kPa"`, `"1 L"`,
 //! `"3 L/min"`. Pressures are **gauge** unless followed by `abs` (`"176 kPa abs"`); every
@@ -465,7 +465,7 @@ mod tests {
 
     #[test]
     fn anr_volumetric_flow_becomes_mass_flow_through_normal_density() {
-        // MODEL.md §14's pump, as engine::reference builds it.
+        // docs/model.md §14's pump, as engine::reference builds it.
         assert_eq!(mass_flow("3 L/min", RHO_N).unwrap(), RHO_N * 3.0e-3 / 60.0);
         assert!((mass_flow("3 L/min", RHO_N).unwrap() - 6.0206e-5).abs() < 1e-8);
         assert_eq!(mass_flow("0.05 g/s", RHO_N).unwrap(), 0.05e-3);

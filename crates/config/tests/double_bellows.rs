@@ -1,4 +1,4 @@
-//! The shipped Double Bellows file describes exactly the hand-built MODEL.md §14 network.
+//! The shipped Double Bellows file describes exactly the hand-built docs/model.md §14 network.
 
 use airloop_control::{Mechanism, Thresholds};
 use airloop_engine::reference::{double_bellows_layout, double_bellows_s14};

@@ -13,7 +13,7 @@ use crate::{Commands, Condition, Controller, Stall, Status};
 /// [`Controller::next_deadline`] acts on it despite round-off in the engine's clock.
 const T_EPS_S: f64 = 1e-9;
 
-/// Runs a cyclic phase list (MODEL.md §8), a [`PumpHysteresis`] (§7) and the stall rule
+/// Runs a cyclic phase list (docs/model.md §8), a [`PumpHysteresis`] (§7) and the stall rule
 /// ([`crate::stall`]). Build it from a template ([`from_template`](Self::from_template)) or
 /// from any phase list ([`new`](Self::new)).
 ///

@@ -9,7 +9,7 @@
 //! All pressures are absolute, in Pa; all times in s. [`gauge_kpa_to_abs_pa`] converts
 //! the gauge kPa of configs and of the paper.
 //!
-//! # Semantics (MODEL.md §8, **INFERRED**)
+//! # Semantics (docs/model.md §8, **INFERRED**)
 //! The paper's controller flow charts are figures that are not in the text of its
 //! Supporting Information, so the rules below are a reading of it, kept configurable
 //! through custom phase lists:
@@ -26,7 +26,7 @@
 //!   cycle began, so a recorder polling [`Controller::status`] after each `update` learns
 //!   every cycle boundary without allocation.
 //! - The pump follows a two-point hysteresis on the tank pressure ([`PumpHysteresis`],
-//!   MODEL.md §7; 120 / 125 kPa gauge by default).
+//!   docs/model.md §7; 120 / 125 kPa gauge by default).
 //! - A phase that cannot complete is reported as a [`Stall`] (an EXTENSION; the rule is in
 //!   [`stall`]); the controller then closes all valves, stops the pump and stays stalled.
 //! - Templates for DIDO, IEAR, EEAR and IEAR+EEAR, including EEAR's no-deadlock rule, are in
@@ -85,7 +85,7 @@ pub use phase::{Action, Phase, Step};
 pub use pump::PumpHysteresis;
 pub use stall::StallConfig;
 
-/// Atmospheric pressure, Pa (project constant `p_a`, MODEL.md §2).
+/// Atmospheric pressure, Pa (project constant `p_a`, docs/model.md §2).
 pub const P_ATM_PA: f64 = 101_325.0;
 
 /// Gauge kPa (configs, the paper) to absolute Pa.

@@ -1,4 +1,4 @@
-//! Plain-data phase lists (MODEL.md §8, INFERRED) and the machine that steps through them.
+//! Plain-data phase lists (docs/model.md §8, INFERRED) and the machine that steps through them.
 
 use alloc::string::String;
 use alloc::vec::Vec;

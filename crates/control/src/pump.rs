@@ -1,4 +1,4 @@
-//! Two-point (hysteresis) pump control on the tank pressure (MODEL.md §7).
+//! Two-point (hysteresis) pump control on the tank pressure (docs/model.md §7).
 
 use crate::error::ControlError;
 use crate::{Condition, P_ATM_PA};
@@ -9,7 +9,7 @@ pub const DEFAULT_P_TANK_LOW_PA: f64 = 120_000.0 + P_ATM_PA;
 pub const DEFAULT_P_TANK_HIGH_PA: f64 = 125_000.0 + P_ATM_PA;
 
 /// Runs the pump while the tank is low: on when `p(tank) <= p_tank_low`, off when
-/// `p(tank) >= p_tank_high`, unchanged in between (MODEL.md §7).
+/// `p(tank) >= p_tank_high`, unchanged in between (docs/model.md §7).
 ///
 /// The bounds are inclusive so that an event-located crossing (margin exactly 0) switches.
 /// At the first update the pump starts on unless the tank is already at `p_tank_high`.

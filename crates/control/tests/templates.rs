@@ -1,4 +1,4 @@
-//! Template phase lists and their behaviour on a hand-set plant (MODEL.md §8).
+//! Template phase lists and their behaviour on a hand-set plant (docs/model.md §8).
 
 mod common;
 

@@ -1,4 +1,4 @@
-//! 60 simulated seconds of the MODEL.md §14 Double Bellows under the IEAR controller.
+//! 60 simulated seconds of the docs/model.md §14 Double Bellows under the IEAR controller.
 use airloop_control::Mechanism;
 use airloop_engine::reference::{controller, double_bellows_s14};
 use airloop_engine::{Mode, Options, simulate};

@@ -1,4 +1,4 @@
-//! Runs the MODEL.md §14 reference case once and prints its result as JSON (for
+//! Runs the docs/model.md §14 reference case once and prints its result as JSON (for
 //! `bench/speedup.py`). `--dido` for DIDO, `--events` for event-located control.
 use std::time::Instant;
 

@@ -1,5 +1,5 @@
 //! The measurement behind `docs/decisions/integrator.md`: each candidate integrator on the
-//! 60 s MODEL.md §14 Double Bellows under IEAR (1 kHz sampled control), against a
+//! 60 s docs/model.md §14 Double Bellows under IEAR (1 kHz sampled control), against a
 //! tight-tolerance reference, for accuracy and speed.
 use std::time::Instant;
 

@@ -6,7 +6,7 @@
 //! - [`sim`]: the loop that interleaves integration with controller actions, in sampled or
 //!   event-located mode, stepping onto every valve kink;
 //! - [`record`]: the trace, mass account and energy totals a run leaves;
-//! - [`reference`](mod@reference): the MODEL.md §14 Double Bellows built in Rust, for tests and benchmarks.
+//! - [`reference`](mod@reference): the docs/model.md §14 Double Bellows built in Rust, for tests and benchmarks.
 //!
 //! ```
 //! use airloop_control::Mechanism;

@@ -1,6 +1,6 @@
 //! Reference cases used by the tests, the benchmarks and the integrator decision.
 //!
-//! [`double_bellows_s14`] is the plausible default Double Bellows of MODEL.md §14 (not the
+//! [`double_bellows_s14`] is the plausible default Double Bellows of docs/model.md §14 (not the
 //! authors' hardware data), built directly in Rust so that the engine can be measured without
 //! the configuration layer; the shipped system files describe the same network.
 
@@ -24,7 +24,7 @@ pub const OUTLET2: usize = 3;
 pub const LINK21: usize = 4;
 pub const LINK12: usize = 5;
 
-/// MODEL.md §14: r = 7.35 mm, s = 10 mm, L = 150 mm, k = 400 N/m, tank 1 L at 125 kPa, six
+/// docs/model.md §14: r = 7.35 mm, s = 10 mm, L = 150 mm, k = 400 N/m, tank 1 L at 125 kPa, six
 /// ISO 6358 valves (C = 0.15 dm³/(s·bar), b = 0.3, τ_ON = τ_OFF = 0.2 s), pump 3 L/min (ANR)
 /// free flow falling linearly to zero at 200 kPa. Valve and pump powers are placeholders
 /// (2 W per valve, a pump of 6 W + 2 W per 100 kPa) for benchmarks; the shipped system carries calibrated ones.

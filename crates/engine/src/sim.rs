@@ -1,6 +1,6 @@
 //! The hybrid simulation loop: continuous pressures between discrete controller actions.
 //!
-//! Two ways to drive the controller (MODEL.md §8):
+//! Two ways to drive the controller (docs/model.md §8):
 //! - [`Mode::Sampled`]: at a fixed rate (1 kHz by default, as the paper's dSPACE). Steps are
 //!   not cut at every sample: each accepted step is scanned sample by sample through the
 //!   dense output, and the controller's reaction is taken at the first sample where its
@@ -148,7 +148,7 @@ pub struct Outcome {
     pub switches: u64,
     /// Located threshold crossings (event mode).
     pub events: u64,
-    /// Evaluations of a fitted flow law outside its fitted domain (MODEL.md §5 asks to warn).
+    /// Evaluations of a fitted flow law outside its fitted domain (docs/model.md §5 asks to warn).
     pub out_of_domain_evaluations: u64,
     /// The passage of the latest such evaluation.
     pub out_of_domain_passage: Option<String>,

@@ -1,5 +1,5 @@
 //! Mass conservation over randomized networks: the air in all nodes changes only by what the
-//! pumps take in and what flows to the atmosphere (MODEL.md §3).
+//! pumps take in and what flows to the atmosphere (docs/model.md §3).
 mod common;
 
 use airloop_engine::{Options, simulate};

@@ -185,7 +185,7 @@ pub struct QuarticFit {
 }
 
 impl QuarticFit {
-    /// `Ψ` with a flag that is false outside the fitted domain (extrapolation, MODEL.md §5).
+    /// `Ψ` with a flag that is false outside the fitted domain (extrapolation, docs/model.md §5).
     pub fn eval_checked(&self, p_high_pa: f64, p_low_pa: f64) -> (f64, bool) {
         (
             self.model.eval(p_high_pa, p_low_pa),

@@ -1,7 +1,7 @@
 //! # airloop-fit: characterization fits from bench logs
 //!
 //! Pure numerics that turn bench measurements into the data-driven parts of an airloop model
-//! (MODEL.md §11, Supplementary Notes 10–12 of the seed):
+//! (docs/model.md §11, Supplementary Notes 10–12 of the seed):
 //!
 //! | step | module | equations |
 //! | --- | --- | --- |

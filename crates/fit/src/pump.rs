@@ -67,7 +67,7 @@ pub struct CurveFit<M> {
     pub domain_pa: (f64, f64),
 }
 
-/// Linear pump curve `Q = Q_free·(1 − p'/p'_zero)`, p' gauge (MODEL.md §14).
+/// Linear pump curve `Q = Q_free·(1 − p'/p'_zero)`, p' gauge (docs/model.md §14).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinearPumpFlow {
     /// Flow against atmosphere, kg/s.
@@ -113,7 +113,7 @@ impl LinearPumpPower {
     }
 }
 
-/// Both pump-power curves (MODEL.md §7, Fig. S2c).
+/// Both pump-power curves (docs/model.md §7, Fig. S2c).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PumpPowerFit {
     /// The linear form.

@@ -1,4 +1,4 @@
-//! Virtual test rig (MODEL.md §11 EXTENSION): the seed's bench procedures (Supplementary Notes
+//! Virtual test rig (docs/model.md §11 EXTENSION): the seed's bench procedures (Supplementary Notes
 //! 10–12) simulated with the real engine, sampled at 1 kHz, with optional Gaussian sensor noise,
 //! written out as CSV in exactly the log formats of [`crate::log`]. Fitting a rig log and
 //! recovering the parameters the rig used is a twin experiment; since the rig goes through

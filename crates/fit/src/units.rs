@@ -1,4 +1,4 @@
-//! Physical constants shared across airloop (MODEL.md §2) and unit conversions at the edges.
+//! Physical constants shared across airloop (docs/model.md §2) and unit conversions at the edges.
 //!
 //! Inside the crate everything is SI with absolute pressure; logs and TOML snippets use gauge kPa,
 //! L/min (ANR) and the like, converted here in one place.

@@ -19,7 +19,7 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
 
-// Pump (MODEL.md §14): 3 L/min ANR free flow, zero at 200 kPa, into a 1 L tank for 60 s.
+// Pump (docs/model.md §14): 3 L/min ANR free flow, zero at 200 kPa, into a 1 L tank for 60 s.
 const Q_FREE_L_MIN: f64 = 3.0;
 const P_ZERO_PA: f64 = 200e3;
 

@@ -11,7 +11,7 @@ use common::{Noise, P_A, RHO_N, flow_log_csv, iso_flow, pulse_log_csv, pump_log_
 
 const SENSOR_SIGMA_PA: f64 = 50.0; // 0.05 kPa
 
-// Pump rig (MODEL.md §14): 3 L/min ANR free flow, zero at 200 kPa, 1 L tank, 60 s.
+// Pump rig (docs/model.md §14): 3 L/min ANR free flow, zero at 200 kPa, 1 L tank, 60 s.
 const V_PUMP_TANK: f64 = 1e-3;
 const Q_FREE_L_MIN: f64 = 3.0;
 const P_ZERO_GAUGE: f64 = 200e3;

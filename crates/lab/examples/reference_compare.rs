@@ -1,4 +1,4 @@
-//! Prints the indicators of DIDO and IEAR on the MODEL.md §14 reference system.
+//! Prints the indicators of DIDO and IEAR on the docs/model.md §14 reference system.
 use airloop_control::Mechanism;
 use airloop_lab::{Experiment, compare, reference_system};
 

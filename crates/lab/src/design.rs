@@ -1,4 +1,4 @@
-//! Design questions answered by simulation (MODEL.md §12, EXTENSION): how much does IEAR gain
+//! Design questions answered by simulation (docs/model.md §12, EXTENSION): how much does IEAR gain
 //! for n channels, on the same supply?
 
 use airloop_config::{ControllerSpec, System};

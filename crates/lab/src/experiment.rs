@@ -68,7 +68,7 @@ pub struct ResultRow {
     pub pump_power_w: f64,
     pub power_w: f64,
     pub energy_mwh_per_cycle: f64,
-    /// Isothermal exergy drawn from the tank per cycle, mWh (EXTENSION, MODEL.md §9).
+    /// Isothermal exergy drawn from the tank per cycle, mWh (EXTENSION, docs/model.md §9).
     pub exergy_supplied_mwh_per_cycle: f64,
     /// Exergy passed from chamber to chamber by recirculation per cycle, mWh.
     pub exergy_recirculated_mwh_per_cycle: f64,
@@ -335,13 +335,13 @@ pub fn record_from_trace(trace: &Trace, system: &System, cycle_ends_s: &[f64]) -
     Ok(b.build()?)
 }
 
-/// The MODEL.md §14 Double Bellows as a [`System`], with the paper's controller settings.
+/// The docs/model.md §14 Double Bellows as a [`System`], with the paper's controller settings.
 pub fn reference_system() -> System {
     let network = airloop_engine::reference::double_bellows_s14();
     let layout = airloop_engine::reference::double_bellows_layout();
     System {
         name: "double_bellows_s14".into(),
-        description: "MODEL.md §14 reference Double Bellows".into(),
+        description: "docs/model.md §14 reference Double Bellows".into(),
         controller: ControllerSpec {
             mechanism: Mechanism::Iear,
             thresholds: Thresholds::from_gauge_kpa(75.0, 10.0, 10.0),

@@ -1,4 +1,4 @@
-//! Golden results of the shipped systems (MODEL.md §13): calibration targets, and the paper's
+//! Golden results of the shipped systems (docs/model.md §13): calibration targets, and the paper's
 //! trends tested for what the model gives.
 use airloop_config::System;
 use airloop_control::Mechanism;

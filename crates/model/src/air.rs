@@ -1,4 +1,4 @@
-//! The gas: ideal, isothermal air (MODEL.md §2, assumptions i and ii).
+//! The gas: ideal, isothermal air (docs/model.md §2, assumptions i and ii).
 
 use serde::{Deserialize, Serialize};
 
@@ -11,7 +11,7 @@ pub const R_AIR: f64 = 287.05;
 
 /// Ambient conditions and gas constant.
 ///
-/// Convention (MODEL.md §2): flows `Q` are **mass** flows in kg/s, so the seed's
+/// Convention (docs/model.md §2): flows `Q` are **mass** flows in kg/s, so the seed's
 /// `ξ = ρRT/M` becomes `R_s·T`. Volumetric flows given at the edges in L/min are ANR (normal)
 /// flows at 20 °C and 101.325 kPa and convert to mass flow with [`Air::rho_normal`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]

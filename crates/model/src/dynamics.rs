@@ -55,7 +55,7 @@ pub struct Workspace {
     pub to_atmosphere: Vec<f64>,
     /// Electric power of the pumps, W.
     pub pump_power_w: f64,
-    /// Evaluations of a data-driven flow law outside its fitted domain (MODEL.md §5 asks to warn).
+    /// Evaluations of a data-driven flow law outside its fitted domain (docs/model.md §5 asks to warn).
     pub out_of_domain: u64,
     /// Passage index of the latest out-of-domain evaluation.
     pub out_of_domain_passage: Option<usize>,

@@ -1,6 +1,6 @@
 //! The physics of an air-supply network for multi-chamber soft pneumatic actuators.
 //!
-//! Pure functions over plain data, no I/O (MODEL.md §2–§7):
+//! Pure functions over plain data, no I/O (docs/model.md §2–§7):
 //! - [`air`]: the ideal, isothermal gas and the unit conventions (SI, absolute pressure inside);
 //! - [`volume`]: chamber volume models `V(p)` and `∂V/∂p` (rigid, linear, tabulated, Double
 //!   Bellows S27/S28, Triple Bellows and bundles S29–S34);

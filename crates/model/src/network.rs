@@ -1,4 +1,4 @@
-//! The air-supply network: nodes, actuators, passages with valves, pumps (MODEL.md §3).
+//! The air-supply network: nodes, actuators, passages with valves, pumps (docs/model.md §3).
 
 use serde::{Deserialize, Serialize};
 
@@ -50,7 +50,7 @@ pub struct Actuator {
 pub enum Reverse {
     /// The same law as forward (a symmetric passage).
     Same,
-    /// A different law: the passage has flow directivity (MODEL.md §5).
+    /// A different law: the passage has flow directivity (docs/model.md §5).
     Law(FlowLaw),
     /// No reverse flow: a check valve.
     Blocked,

@@ -1,4 +1,4 @@
-//! The pump: flow and electric power against pressure (MODEL.md §7, S35, S36).
+//! The pump: flow and electric power against pressure (docs/model.md §7, S35, S36).
 
 use serde::{Deserialize, Serialize};
 
@@ -81,7 +81,7 @@ impl Curve {
 }
 
 /// How the pump's flow and power depend on its inlet pressure when it draws from a buffer
-/// (EEAR). INFERRED (MODEL.md §7), configurable.
+/// (EEAR). INFERRED (docs/model.md §7), configurable.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum InletModel {

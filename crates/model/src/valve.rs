@@ -1,4 +1,4 @@
-//! Solenoid valves and their open degree Γ(t) (MODEL.md §6, S39–S41).
+//! Solenoid valves and their open degree Γ(t) (docs/model.md §6, S39–S41).
 
 use serde::{Deserialize, Serialize};
 

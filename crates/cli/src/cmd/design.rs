@@ -1,4 +1,4 @@
-//! `airloop design --channels N`: Table S2 of Supplementary Note 15 (MODEL.md §12).
+//! `airloop design --channels N`: Table S2 of Supplementary Note 15 (docs/model.md §12).
 
 use clap::Args;
 use serde::Serialize;

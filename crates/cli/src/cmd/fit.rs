@@ -1,4 +1,4 @@
-//! `airloop fit pump|flow|valve LOG.csv`: the characterization fits of MODEL.md §11 (S35–S41)
+//! `airloop fit pump|flow|valve LOG.csv`: the characterization fits of docs/model.md §11 (S35–S41)
 //! on bench logs, through `airloop-fit`. Each prints the fitted model with R², RMS and domain,
 //! the TOML snippet to paste into a system file, and can plot the samples against the fit.
 //!

@@ -1,9 +1,9 @@
 //! `airloop rig pump|flow|valve --out LOG.csv`: the virtual test rig of `airloop-fit`
-//! (MODEL.md §11 EXTENSION): the seed's bench procedures simulated with the engine at 1 kHz,
+//! (docs/model.md §11 EXTENSION): the seed's bench procedures simulated with the engine at 1 kHz,
 //! with optional sensor noise, written in the log formats `airloop fit` reads. The ground truth
 //! is printed, so a fit of the log can be checked against it (a twin experiment).
 //!
-//! Defaults follow MODEL.md §14: pump 3 L/min (ANR) falling to zero at 200 kPa into a 1 L tank;
+//! Defaults follow docs/model.md §14: pump 3 L/min (ANR) falling to zero at 200 kPa into a 1 L tank;
 //! valves ISO 6358 with C = 0.15 dm³/(s·bar), b = 0.3, τ_ON = τ_OFF = 0.2 s; two-tank tests from
 //! a 10 L upstream tank at p_low = 0…120 kPa in 10 kPa steps; pulses Δt = 0.05…0.25 s.
 

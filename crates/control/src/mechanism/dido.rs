@@ -1,4 +1,4 @@
-//! DIDO phases (MODEL.md §8): inflate group k from the tank, vent group k−1.
+//! DIDO phases (docs/model.md §8): inflate group k from the tank, vent group k−1.
 
 use alloc::format;
 use alloc::vec::Vec;

@@ -1,4 +1,4 @@
-//! EEAR vents (MODEL.md §8) with the no-deadlock rule.
+//! EEAR vents (docs/model.md §8) with the no-deadlock rule.
 //!
 //! The buffer feeds the pump inlet, so it only empties as fast as the pump draws. A
 //! chamber venting into a buffer whose pressure is above `p_low` would wait forever, so

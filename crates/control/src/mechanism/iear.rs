@@ -1,4 +1,4 @@
-//! IEAR recirculation phases (MODEL.md §8): the high group feeds the next one.
+//! IEAR recirculation phases (docs/model.md §8): the high group feeds the next one.
 
 use alloc::format;
 use alloc::vec::Vec;

@@ -1,4 +1,4 @@
-//! Phase-list templates for the paper's air-supply mechanisms (MODEL.md §8, INFERRED).
+//! Phase-list templates for the paper's air-supply mechanisms (docs/model.md §8, INFERRED).
 //!
 //! Groups `g_0 … g_(G−1)` are in rhythmic order; `g_(k−1)` of `k = 0` is the last group.
 //! - **DIDO**, phase k: `inlet(c)` until `p(c) >= p_high` for every c in `g_k`, and the vent
@@ -44,7 +44,7 @@ pub struct ChamberPorts {
 }
 
 /// A valve between two chambers (by chamber index). One entry serves both directions
-/// unless the reverse ordered pair has its own entry (flow directivity, MODEL.md §5).
+/// unless the reverse ordered pair has its own entry (flow directivity, docs/model.md §5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Link {
     pub from: usize,
@@ -191,7 +191,7 @@ impl Thresholds {
     }
 }
 
-/// The paper's air-supply mechanisms (MODEL.md §1, §8).
+/// The paper's air-supply mechanisms (docs/model.md §1, §8).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Mechanism {
     Dido,

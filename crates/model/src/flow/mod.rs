@@ -1,4 +1,4 @@
-//! Flow laws `Q = Γ(t)·Ψ(p_high, p_low)` (MODEL.md §5, S37–S39).
+//! Flow laws `Q = Γ(t)·Ψ(p_high, p_low)` (docs/model.md §5, S37–S39).
 //!
 //! A law gives the full-open mass flow from the higher to the lower pressure; it is zero when
 //! both are equal and never negative. Valves scale it by their open degree ([`crate::valve`]).

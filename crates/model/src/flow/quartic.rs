@@ -33,7 +33,7 @@ pub const QUARTIC_P_SCALE_PA: f64 = 1e5;
 /// upstream and downstream pressures over [`QUARTIC_P_SCALE_PA`], in kg/s.
 ///
 /// A raw least-squares polynomial neither vanishes at `x = y` nor stays positive off its data
-/// (MODEL.md §5). This type evaluates `Ψ(x, y) = max(0, f(x, y) − f(y, y))`: exactly zero at equal
+/// (docs/model.md §5). This type evaluates `Ψ(x, y) = max(0, f(x, y) − f(y, y))`: exactly zero at equal
 /// pressures, unchanged for a fit made with that constraint (as `airloop-fit` makes them), and
 /// flags evaluations outside the fitted domain.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

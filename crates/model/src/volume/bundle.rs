@@ -7,7 +7,7 @@ use super::{Bending, GeometricLimit, positive};
 /// `n ≥ 3` equal bellows tubes equally spaced at `α_i = (i−1)·2π/n` around a central axis of
 /// constant length; `n = 3` is the Triple Bellows (Supplementary Note 3).
 ///
-/// Closed form (MODEL.md §4, checked against a numeric solve of S34 in the tests): with gauge
+/// Closed form (docs/model.md §4, checked against a numeric solve of S34 in the tests): with gauge
 /// pressures `p'_i`, `A = Σ p'_i cos α_i`, `B = Σ p'_i sin α_i`, the bending direction is
 /// `φ = atan2(B, −A)`, the angle `θ = π r² s √(A²+B²) / (k (n s²/2 + n r²))`, and
 /// `V_i = π r² L + c_n Σ_j p'_j cos(α_i − α_j)`, `c_n = 2 π² r⁴ s² / (n k (s² + 2 r²))`.
@@ -44,7 +44,7 @@ impl Bundle {
         PI * self.r_m * self.r_m * self.l_m
     }
 
-    /// `c_n = 2 π² r⁴ s² / (n k (s² + 2 r²))`, m³/Pa (for n = 3 the `c3` of MODEL.md §4).
+    /// `c_n = 2 π² r⁴ s² / (n k (s² + 2 r²))`, m³/Pa (for n = 3 the `c3` of docs/model.md §4).
     pub fn c_n(&self) -> f64 {
         let (r, s) = (self.r_m, self.s_m);
         2.0 * PI * PI * r.powi(4) * s * s / (self.n as f64 * self.k_n_per_m * (s * s + 2.0 * r * r))

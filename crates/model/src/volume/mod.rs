@@ -1,4 +1,4 @@
-//! Volume models `V = f(p)` and their Jacobians `∂V/∂p` (MODEL.md §4, S3, S7, S12).
+//! Volume models `V = f(p)` and their Jacobians `∂V/∂p` (docs/model.md §4, S3, S7, S12).
 //!
 //! A model covers the chambers of one actuator, because chambers of a soft actuator deform
 //! each other (the Double Bellows' chambers share one bending angle). Every model fills the
