@@ -25,18 +25,28 @@ fn within(x: f64, target: f64, rel: f64) -> bool {
     (x - target).abs() <= rel * target
 }
 
+/// How far the integrator moves an indicator: tightening rtol from 1e-6 to 1e-8 (and atol with
+/// it) moves f and e of the shipped systems by at most 5e-5 (relative); the regression pins
+/// below allow about ten times that, so that they fail on a change of the physics or of the
+/// controller but not on a change of integrator tolerance.
+const INTEGRATOR_REL: f64 = 5e-4;
+
 #[test]
 fn double_bellows_dido_matches_the_paper_at_75_kpa() {
     let sys = shipped("double_bellows");
     let r = row(&sys, Mechanism::Dido, 75.0, 10.0);
+    // Calibrated (crates/lab/examples/calibrate_db.rs, the file's notes): the pump's free flow
+    // and power curve were set until DIDO gave the paper's 0.49 Hz and 8.08 mWh/cycle; the
+    // calibration reached 0.1 % (0.4905 Hz, 8.09 mWh/cycle). So the calibrated numbers hold to
+    // 0.2 %: a change of the model that moves them more undoes the calibration.
     assert!(
-        within(r.frequency_hz, 0.49, 0.10),
-        "f = {} Hz (paper 0.49)",
+        within(r.frequency_hz, 0.49, 0.002),
+        "f = {} Hz (paper and calibration 0.49)",
         r.frequency_hz
     );
     assert!(
-        within(r.energy_mwh_per_cycle, 8.08, 0.10),
-        "e = {} mWh (paper 8.08)",
+        within(r.energy_mwh_per_cycle, 8.08, 0.002),
+        "e = {} mWh (paper and calibration 8.08)",
         r.energy_mwh_per_cycle
     );
 }
@@ -174,24 +184,42 @@ fn a_ten_litre_cylinder_before_the_tank_lowers_the_frequency() {
 fn fabric_finger_dido_matches_the_paper_and_iear_is_predicted_faster() {
     let sys = shipped("fabric_finger");
     let d = row(&sys, Mechanism::Dido, 75.0, 10.0);
+    // Calibrated: v0 and the compliances were scaled until DIDO gave the paper's 0.33 Hz; the
+    // calibration stopped at 0.3285 Hz (−0.46 %), so f holds to 0.6 %.
     assert!(
-        within(d.frequency_hz, 0.33, 0.10),
-        "f = {} Hz (paper 0.33)",
+        within(d.frequency_hz, 0.33, 0.006),
+        "f = {} Hz (paper and calibration 0.33)",
         d.frequency_hz
     );
+    // Not calibrated: e follows from the Double Bellows' pump and valves. Regression pin at the
+    // model's 12.00 mWh/cycle (paper 11.70, +2.5 %), to the integrator's reach.
     assert!(
-        within(d.energy_mwh_per_cycle, 11.70, 0.10),
-        "e = {} mWh (paper 11.70)",
+        within(d.energy_mwh_per_cycle, 11.998, INTEGRATOR_REL),
+        "e = {} mWh (model 11.998; paper 11.70)",
         d.energy_mwh_per_cycle
     );
-    // Not tuned toward the paper (+87.9 % f, −48.8 % e): the model predicts +59 %, −36 %.
+    // Not tuned toward the paper (+87.9 % f, −48.8 % e): the model predicts +59.2 %, −36.3 %.
+    // Regression pins, not paper values: they record the model's prediction so that a change
+    // of it is seen and explained (docs/model.md §13), to the integrator's reach.
     let i = row(&sys, Mechanism::Iear, 75.0, 10.0);
     let df = i.frequency_hz / d.frequency_hz - 1.0;
     let de = i.energy_mwh_per_cycle / d.energy_mwh_per_cycle - 1.0;
-    assert!((0.4..0.8).contains(&df), "IEAR frequency change {df}");
-    assert!((-0.5..-0.2).contains(&de), "IEAR energy change {de}");
-    // System power is nearly the same for both, as the paper found (≈13–14 W).
-    assert!((i.power_w - d.power_w).abs() < 0.05 * d.power_w);
+    assert!(
+        (df - 0.5917).abs() < 2.0 * INTEGRATOR_REL,
+        "IEAR frequency change {df} (model +0.5917)"
+    );
+    assert!(
+        (de + 0.3633).abs() < 2.0 * INTEGRATOR_REL,
+        "IEAR energy change {de} (model −0.3633)"
+    );
+    // System power is nearly the same for both, as the paper found (≈13–14 W): the model gives
+    // 14.19 W and 14.38 W (1.3 %); 2 % allows for the pump's duty moving with the rate.
+    assert!(
+        (i.power_w - d.power_w).abs() < 0.02 * d.power_w,
+        "P: IEAR {} W, DIDO {} W",
+        i.power_w,
+        d.power_w
+    );
 }
 
 /// Supplementary Note 9 found (i) IEAR better than EEAR, (ii) EEAR worse than DIDO at low
