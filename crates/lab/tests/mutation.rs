@@ -571,8 +571,62 @@ fn check_physical(trace: &Trace, row: &airloop_lab::ResultRow, p_atm_pa: f64) ->
     Ok(())
 }
 
+/// What a system that loads must satisfy, whatever the file said: a value the model cannot
+/// use is an error at load time, never silently clamped or ignored later.
+fn check_loaded(sys: &airloop_config::System) -> Result<(), String> {
+    let net = &sys.network;
+    for n in &net.nodes {
+        if !(n.p0_abs_pa.is_finite() && n.p0_abs_pa > 0.0) {
+            return Err(format!("node {} starts at {:e} Pa absolute", n.name, n.p0_abs_pa));
+        }
+        if let airloop_model::NodeKind::Rigid { volume_m3 } = n.kind
+            && !(volume_m3.is_finite() && volume_m3 > 0.0)
+        {
+            return Err(format!("node {} has volume {volume_m3:e} m³", n.name));
+        }
+    }
+    for v in &net.valves {
+        if !(v.power_w.is_finite() && v.power_w >= 0.0) {
+            return Err(format!("valve {} draws {:e} W", v.name, v.power_w));
+        }
+    }
+    // Where the pump delivers (rises up to where its flow ends, at most 1 MPa), its power is
+    // finite and not negative: a negative power is clamped to 0 in the run (report S3).
+    for pump in &net.pumps {
+        for k in 0..=1000 {
+            let rise = k as f64 * 1e3;
+            if !(pump.flow.eval(rise) > 0.0) {
+                break;
+            }
+            let w = pump.power.eval(rise);
+            if !(w.is_finite() && w >= 0.0) {
+                return Err(format!("pump {} draws {w:e} W at a rise of {} kPa", pump.name, k));
+            }
+        }
+    }
+    let th = &sys.controller.thresholds;
+    if !(th.p_low_pa < th.p_high_pa) {
+        return Err(format!(
+            "p_low {:e} Pa is not below p_high {:e} Pa",
+            th.p_low_pa, th.p_high_pa
+        ));
+    }
+    // Δp at or beyond the swing ends recirculation before it starts: IEAR silently runs as
+    // DIDO (report S6).
+    let recirculates = sys.controller.phases.is_none() && sys.controller.mechanism.recirculates();
+    if recirculates && !(th.dp_recirc_pa > 0.0 && th.dp_recirc_pa < th.p_high_pa - th.p_low_pa) {
+        return Err(format!(
+            "{} runs with Δp = {:e} Pa outside (0, p_high − p_low = {:e} Pa)",
+            sys.controller.mechanism,
+            th.dp_recirc_pa,
+            th.p_high_pa - th.p_low_pa
+        ));
+    }
+    Ok(())
+}
+
 /// `Ok(outcome)` ("error" or "run") or `Err(what went wrong)`.
-fn judge_config(c: &ConfigCase) -> Result<&'static str, String> {
+fn judge_config(c: &ConfigCase) -> Result<String, String> {
     let (name, text) = systems()[c.file];
     let mutated = mutate(text, c).ok_or_else(|| "test bug: the path is not in the file".to_string())?;
     let sys = match airloop_config::parse(&mutated, &format!("{name}.toml")) {
@@ -584,10 +638,11 @@ fn judge_config(c: &ConfigCase) -> Result<&'static str, String> {
             if !names_value(c, &msg) {
                 return Err(format!("load error does not show the value: {msg}"));
             }
-            return Ok("error");
+            return Ok(format!("error: {msg}"));
         }
         Ok(s) => s,
     };
+    check_loaded(&sys).map_err(|e| format!("loads, but {e}"))?;
     let mut exp = Experiment::from_system(&sys, sys.controller.mechanism);
     let d = exp.options.duration_s;
     // A bad duration goes to the engine as loaded; any other is cut to RUN_S.
@@ -603,7 +658,7 @@ fn judge_config(c: &ConfigCase) -> Result<&'static str, String> {
             let msg = e.to_string();
             let by_owner = c.owner.as_deref().is_some_and(|o| msg.contains(o));
             if names_field(c, &msg, None, None) || by_owner {
-                Ok("error")
+                Ok(format!("error: run: {msg}"))
             } else {
                 Err(format!(
                     "loads, then the run fails naming neither the field nor its owner: {msg}"
@@ -617,7 +672,12 @@ fn judge_config(c: &ConfigCase) -> Result<&'static str, String> {
                 .as_ref()
                 .ok_or_else(|| "the run recorded no trace".to_string())?;
             check_physical(trace, &r.row, sys.network.air.p_atm_pa)
-                .map(|()| "run")
+                .map(|()| {
+                    format!(
+                        "run: f = {:.4} Hz, P = {:.3} W, {} cycles",
+                        r.row.frequency_hz, r.row.power_w, r.row.cycles
+                    )
+                })
                 .map_err(|e| format!("loads and runs, but {e}"))
         }
     }
@@ -695,7 +755,7 @@ fn base_log() -> &'static Log {
 /// Data rows a cell mutation touches (the middle of the log, inside the indicator window).
 const MUTATED_ROW: usize = 2000;
 
-fn judge_log(c: &LogCase) -> Result<&'static str, String> {
+fn judge_log(c: &LogCase) -> Result<String, String> {
     let base = base_log();
     let col = &base.header[c.column];
     let mut log = Log {
@@ -758,12 +818,31 @@ fn judge_log(c: &LogCase) -> Result<&'static str, String> {
             if !marks.iter().all(|m| contains_ci(&msg, m)) && !matches!(c.edit, LogEdit::Cell(ref v) if v.is_empty()) {
                 return Err(format!("reader error does not show the value: {msg}"));
             }
-            return Ok("error");
+            return Ok(format!("error: {msg}"));
         }
         Ok(l) => l,
     };
     if matches!(c.edit, LogEdit::Truncate) {
         return Err("a last line cut inside a cell is read without an error".into());
+    }
+    // The columns `run --trace` writes for the indicators are read, not ignored: a trace
+    // analysed gives the run's indicators (issue 8, "Round trip").
+    let ignored = log.ignored_columns.iter().any(|i| i.eq_ignore_ascii_case(col));
+    let for_indicators = col == "t_s"
+        || col == "pump"
+        || col.ends_with("power_w")
+        || col.starts_with("valve_")
+        || (col.starts_with("p_") && col.ends_with("_kpa"));
+    if ignored && for_indicators {
+        return Err(format!(
+            "the reader ignores column '{col}', which `run --trace` writes for the indicators"
+        ));
+    }
+    // A bad cell in a column that is read is an error, never used.
+    if !ignored && let LogEdit::Cell(v) = &c.edit {
+        return Err(format!(
+            "the cell '{v}' in column '{col}', line {line}, is read and used without an error"
+        ));
     }
     let config = IndicatorConfig {
         steady: SteadyConfig {
@@ -782,7 +861,7 @@ fn judge_log(c: &LogCase) -> Result<&'static str, String> {
         Err(e) => {
             let msg = e.to_string();
             if contains_ci(&msg, col) || matches!(c.edit, LogEdit::DropColumn) {
-                Ok("error")
+                Ok(format!("error: analyze: {msg}"))
             } else {
                 Err(format!(
                     "reads, then analyze fails without naming column '{col}': {msg}"
@@ -807,7 +886,10 @@ fn judge_log(c: &LogCase) -> Result<&'static str, String> {
             if !(i.tank_pressure_abs_pa > 0.0) {
                 return Err("reads and analyzes, but the tank pressure is not above 0 absolute".into());
             }
-            Ok("run")
+            Ok(format!(
+                "run: f = {:.4} Hz, P = {:.3} W",
+                i.frequency_hz, i.system_power_w
+            ))
         }
     }
 }
@@ -838,7 +920,7 @@ fn child() {
             Case::Log(l) => judge_log(l),
         }));
         let line = match result {
-            Ok(Ok(kind)) => format!("MUT|{i}|ok|{kind}"),
+            Ok(Ok(detail)) => format!("MUT|{i}|ok|{}", detail.replace('\n', " ⏎ ")),
             Ok(Err(why)) => format!("MUT|{i}|fail|{}", why.replace('\n', " ⏎ ")),
             Err(_) => format!("MUT|{i}|fail|panic: {}", panic_message().lock().unwrap()),
         };
@@ -965,10 +1047,33 @@ fn every_mutant_ends_in_a_clear_error_or_a_physical_run() {
     let mut failures = Vec::new();
     for (i, case) in all.iter().enumerate() {
         match results.get(&i) {
-            Some(Ok(kind)) => *counts.entry(if kind == "run" { "runs" } else { "errors" }).or_default() += 1,
-            Some(Err(why)) => failures.push(format!("{}: {why}", describe(case))),
+            Some(Ok(detail)) => {
+                *counts
+                    .entry(if detail.starts_with("run") { "runs" } else { "errors" })
+                    .or_default() += 1
+            }
+            Some(Err(why)) => {
+                // A number printed with hundreds of digits is itself a failure; 300 characters
+                // show it.
+                let short: String = why.chars().take(300).collect();
+                let more = if short.len() < why.len() { " …" } else { "" };
+                failures.push(format!("{}: {short}{more}", describe(case)))
+            }
             None => failures.push(format!("{}: no result", describe(case))),
         }
+    }
+    // AIRLOOP_MUTATION_LOG=FILE writes every case and its outcome, to review what passes.
+    if let Ok(path) = std::env::var("AIRLOOP_MUTATION_LOG") {
+        let lines: Vec<String> = all
+            .iter()
+            .enumerate()
+            .map(|(i, c)| match results.get(&i) {
+                Some(Ok(d)) => format!("ok   {}: {d}", describe(c)),
+                Some(Err(d)) => format!("FAIL {}: {d}", describe(c)),
+                None => format!("FAIL {}: no result", describe(c)),
+            })
+            .collect();
+        std::fs::write(path, lines.join("\n") + "\n").unwrap();
     }
     println!(
         "mutation test: {n} cases ({} config, {} log), {} clear errors, {} physical runs, {} failures, {:.1} s",
@@ -1030,7 +1135,7 @@ fn the_mutation_harness_finds_every_leaf_and_judges_a_known_error() {
         names_field(nan_volume, &e.to_string(), e.line, e.path.as_deref()),
         "{e}"
     );
-    assert_eq!(judge_config(nan_volume), Ok("error"));
+    assert!(judge_config(nan_volume).is_ok_and(|d| d.starts_with("error")));
     // The base log reads and analyzes to physical indicators.
     let base = base_log();
     let read = read_log_csv(base.text().as_bytes(), &LogCsvOptions::default()).unwrap();
