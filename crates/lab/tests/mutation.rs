@@ -598,9 +598,15 @@ fn check_loaded(sys: &airloop_config::System) -> Result<(), String> {
             if !(pump.flow.eval(rise) > 0.0) {
                 break;
             }
-            let w = pump.power.eval(rise);
+            // Unclamped: `Curve::eval` clamps a polynomial at 0, which is what hides the error.
+            let w = match &pump.power {
+                airloop_model::Curve::Polynomial { coefficients } => {
+                    coefficients.iter().rev().fold(0.0, |acc, c| acc * rise + c)
+                }
+                other => other.eval(rise),
+            };
             if !(w.is_finite() && w >= 0.0) {
-                return Err(format!("pump {} draws {w:e} W at a rise of {} kPa", pump.name, k));
+                return Err(format!("pump `{}` draws {w} W at a rise of {k} kPa", pump.name));
             }
         }
     }
