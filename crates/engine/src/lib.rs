@@ -6,6 +6,9 @@
 //! - [`sim`]: the loop that interleaves integration with controller actions, in sampled or
 //!   event-located mode, stepping onto every valve kink;
 //! - [`record`]: the trace, mass account and energy totals a run leaves;
+//! - [`limits`]: the work a run may do (samples to take and keep, steps per simulated second),
+//!   and the progress it publishes;
+//! - [`diagnose`]: the stiffest passage–node pair, named in numerical failures;
 //! - [`reference`](mod@reference): the docs/model.md §14 Double Bellows built in Rust, for tests and benchmarks.
 //!
 //! ```
@@ -26,11 +29,15 @@
 //! assert_eq!(out.trace.unwrap().len(), 1001);
 //! ```
 
+pub mod diagnose;
+pub mod limits;
 pub mod ode;
 pub mod plant;
 pub mod record;
 pub mod reference;
 pub mod sim;
 
+pub use diagnose::Stiffness;
+pub use limits::{LimitExceeded, Limits, Progress};
 pub use record::{EnergyTotals, MassAccount, Trace};
 pub use sim::{IntegratorKind, Mode, Options, Outcome, SimError, StallReport, simulate};

@@ -16,6 +16,8 @@ use airloop_model::dynamics::{self, ModelError};
 use airloop_model::{InvalidNetwork, Network};
 use serde::{Deserialize, Serialize};
 
+use crate::diagnose::{Stiffness, num, stiffest, tail};
+use crate::limits::{LimitExceeded, Limits, Progress, StepBudget};
 use crate::ode::{Bs23, Dopri5, Rk4Fixed, StepError, Stepper, Tolerances, Work};
 use crate::plant::Plant;
 use crate::record::{EnergyTotals, MassAccount, NodeMass, Trace};
@@ -61,6 +63,12 @@ pub struct Options {
     pub record_from_s: f64,
     /// Keep the time of every cycle boundary (a few bytes per cycle).
     pub keep_cycle_times: bool,
+    /// Bounds on the work of the run, checked before it starts and while it runs.
+    #[serde(default)]
+    pub limits: Limits,
+    /// Where the run publishes the simulated time it has reached (for a progress bar).
+    #[serde(skip)]
+    pub progress: Progress,
 }
 
 impl Default for Options {
@@ -74,6 +82,8 @@ impl Default for Options {
             record_hz: None,
             record_from_s: 0.0,
             keep_cycle_times: true,
+            limits: Limits::default(),
+            progress: Progress::default(),
         }
     }
 }
@@ -110,7 +120,8 @@ impl Options {
         if !(t.h_max_s > 0.0 && t.h_min_s > 0.0 && t.h_min_s < t.h_max_s) {
             return bad("h_max", t.h_max_s, "steps need 0 < h_min < h_max");
         }
-        Ok(())
+        self.limits.validate().map_err(SimError::Options)?;
+        self.limits.check(self).map_err(SimError::Limit)
     }
 }
 
@@ -152,6 +163,9 @@ pub struct Outcome {
     pub out_of_domain_evaluations: u64,
     /// The passage of the latest such evaluation.
     pub out_of_domain_passage: Option<String>,
+    /// The most integrator steps (accepted and rejected) in one simulated second: compare with
+    /// `Options::limits.max_steps_per_s`.
+    pub peak_steps_per_s: f64,
 }
 
 /// Why a run could not be carried out.
@@ -172,15 +186,45 @@ pub enum SimError {
     },
     #[error(transparent)]
     Model(#[from] ModelError),
-    #[error("t = {t_s:.6} s: the integrator's step fell to {h_s:.3e} s; the system is too stiff or discontinuous here")]
-    StepTooSmall { t_s: f64, h_s: f64 },
+    #[error("t = {t_s:.6} s: the integrator's step fell to {} s, below h_min = {} s; the system is too stiff or discontinuous here{}", num(*h_s), num(*h_min_s), tail(stiffest))]
+    StepTooSmall {
+        t_s: f64,
+        h_s: f64,
+        h_min_s: f64,
+        stiffest: Option<Box<Stiffness>>,
+    },
+    /// A node's pressure left the physical range during a step (from the integrator's trial
+    /// stages, even at the smallest step): the system is stiffer than any step can follow.
+    #[error("t = {t_s:.6} s: the pressure of node \"{node}\" became {} Pa (absolute), not a finite positive number, even at the smallest step{}", num(*p_abs_pa), tail(stiffest))]
+    Diverged {
+        node: String,
+        t_s: f64,
+        p_abs_pa: f64,
+        stiffest: Option<Box<Stiffness>>,
+    },
+    #[error("t = {t_s:.6} s: the integrator took {steps} steps within {} s of simulated time, above the budget limits.max_steps_per_s = {} per simulated second; the run cannot make progress{}. Raise the limit if the system is meant to be this stiff", num(*span_s), num(*max_steps_per_s), tail(stiffest))]
+    WorkBudget {
+        t_s: f64,
+        steps: u64,
+        span_s: f64,
+        max_steps_per_s: f64,
+        stiffest: Option<Box<Stiffness>>,
+    },
+    /// A bound known before the run starts (nothing was simulated or allocated).
+    #[error("the run is too large: {0}")]
+    Limit(LimitExceeded),
 }
 
 impl From<StepError<ModelError>> for SimError {
     fn from(e: StepError<ModelError>) -> Self {
         match e {
             StepError::System(m) => SimError::Model(m),
-            StepError::StepTooSmall { t, h } => SimError::StepTooSmall { t_s: t, h_s: h },
+            StepError::StepTooSmall { t, h } => SimError::StepTooSmall {
+                t_s: t,
+                h_s: h,
+                h_min_s: 0.0,
+                stiffest: None,
+            },
         }
     }
 }
@@ -218,6 +262,7 @@ struct Run<'a, C, S> {
     chamber_p: Vec<f64>,
     switches: u64,
     events: u64,
+    budget: StepBudget,
 }
 
 impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
@@ -248,6 +293,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             chamber_p: vec![0.0; net.actuators.iter().map(|a| a.chambers.len()).max().unwrap_or(0)],
             switches: 0,
             events: 0,
+            budget: StepBudget::new(&opts.limits),
         }
     }
 
@@ -400,10 +446,13 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
         self.control(0.0);
         let y0 = self.ybuf.clone();
         self.stepper.reset(&mut self.plant, 0.0, &y0)?;
-        match self.opts.mode {
-            Mode::Sampled { rate_hz } => self.run_sampled(rate_hz)?,
-            Mode::EventLocated => self.run_events()?,
-        }
+        let ran = match self.opts.mode {
+            Mode::Sampled { rate_hz } => self.run_sampled(rate_hz),
+            Mode::EventLocated => self.run_events(),
+        };
+        ran.map_err(|e| self.diagnosed(e))?;
+        let w = self.stepper.work();
+        self.budget.finish(w.steps + w.rejected);
         let t_end = self.stepper.t();
         self.record_until(t_end, true)?;
         // Close the books on energized time.
@@ -459,7 +508,67 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                 .ws
                 .out_of_domain_passage
                 .map(|k| self.net.passages[k].name.clone()),
+            peak_steps_per_s: self.budget.peak_per_s,
         })
+    }
+
+    /// After each step: publishes progress and holds the run to its step budget.
+    #[inline]
+    fn after_step(&mut self, t: f64) -> Result<(), SimError> {
+        self.opts.progress.publish(t);
+        let w = self.stepper.work();
+        self.budget
+            .check(t, w.steps + w.rejected)
+            .map_err(|o| SimError::WorkBudget {
+                t_s: t,
+                steps: o.steps,
+                span_s: o.span_s,
+                max_steps_per_s: self.opts.limits.max_steps_per_s,
+                stiffest: None,
+            })
+    }
+
+    /// A numerical failure with the input most likely at fault: the stiffest element at the
+    /// last accepted state.
+    fn diagnosed(&self, e: SimError) -> SimError {
+        // At the last state, or at the initial one if that is already unphysical.
+        let here = || {
+            let gamma = Some(self.plant.gamma.as_slice());
+            stiffest(self.net, self.stepper.t(), self.stepper.y(), gamma)
+                .or_else(|| {
+                    let p0: Vec<f64> = self.net.nodes.iter().map(|n| n.p0_abs_pa).collect();
+                    stiffest(self.net, 0.0, &p0, gamma)
+                })
+                .map(Box::new)
+        };
+        match e {
+            SimError::StepTooSmall { t_s, h_s, .. } => SimError::StepTooSmall {
+                t_s,
+                h_s,
+                h_min_s: self.opts.tolerances.h_min_s,
+                stiffest: here(),
+            },
+            SimError::Model(ModelError::BadPressure { node, t_s, p_abs_pa }) => SimError::Diverged {
+                node,
+                t_s,
+                p_abs_pa,
+                stiffest: here(),
+            },
+            SimError::WorkBudget {
+                t_s,
+                steps,
+                span_s,
+                max_steps_per_s,
+                ..
+            } => SimError::WorkBudget {
+                t_s,
+                steps,
+                span_s,
+                max_steps_per_s,
+                stiffest: here(),
+            },
+            other => other,
+        }
     }
 
     /// Restarts the integrator from the state in `ybuf` at `t`.
@@ -477,6 +586,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             let t0 = self.stepper.t();
             let t_lim = t_end.min(self.plant.next_kink(t0));
             let t1 = self.stepper.step(&mut self.plant, t_lim)?;
+            self.after_step(t1)?;
             let mut restarted = false;
             loop {
                 let tk = k as f64 / rate_hz;
@@ -512,6 +622,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             let deadline = self.ctrl.next_deadline(t0).filter(|d| *d > t0).unwrap_or(f64::INFINITY);
             let t_lim = t_end.min(self.plant.next_kink(t0)).min(deadline);
             let t1 = self.stepper.step(&mut self.plant, t_lim)?;
+            self.after_step(t1)?;
             // Earliest crossing among the watched conditions, scanning a few interior points
             // so that a threshold crossed and re-crossed within one step is not missed.
             let mut first: Option<f64> = None;
