@@ -73,7 +73,10 @@ pub fn run(args: &RunArgs, json: bool) -> Result<()> {
     checked_mechanisms(&system, &[mechanism])?;
     let mut exp = experiment(&system, mechanism, args.p_high, args.dp, &args.settings)?;
     exp.full_trace = args.trace.is_some() || args.plot.is_some();
-    let result = airloop_lab::run(&system, &exp)?;
+    let progress = RunProgress::start(&mut exp.options);
+    let result = airloop_lab::run(&system, &exp);
+    drop(progress);
+    let result = result?;
     let mut written = Vec::new();
     if let (Some(path), Some(trace)) = (&args.trace, &result.outcome.trace) {
         trace_file::write(path, trace, system.network.air.p_atm_pa)?;
@@ -116,4 +119,70 @@ pub fn run(args: &RunArgs, json: bool) -> Result<()> {
         println!("wrote {}", w.display());
     }
     Ok(())
+}
+
+/// Simulated samples above which a run shows its progress (100 s at 1 kHz: ~10 ms of CPU;
+/// shorter runs end before a bar would be seen).
+const PROGRESS_MIN_SAMPLES: f64 = 1e5;
+
+/// A progress bar on stderr for a long run, fed by the engine's published simulated time.
+/// Drawn only on a terminal, and only once the run has taken half a second.
+struct RunProgress {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl RunProgress {
+    fn start(options: &mut airloop_engine::Options) -> Self {
+        use std::io::IsTerminal;
+        use std::sync::atomic::{AtomicBool, Ordering};
+        let rate_hz = match options.mode {
+            airloop_engine::Mode::Sampled { rate_hz } => rate_hz,
+            airloop_engine::Mode::EventLocated => 1000.0,
+        };
+        let stop = std::sync::Arc::new(AtomicBool::new(false));
+        if !std::io::stderr().is_terminal() || options.duration_s * rate_hz <= PROGRESS_MIN_SAMPLES {
+            return RunProgress { stop, thread: None };
+        }
+        let progress = airloop_engine::Progress::watched();
+        options.progress = progress.clone();
+        let duration_s = options.duration_s;
+        let flag = stop.clone();
+        let thread = std::thread::spawn(move || {
+            let started = std::time::Instant::now();
+            let mut bar: Option<indicatif::ProgressBar> = None;
+            while !flag.load(Ordering::Relaxed) {
+                std::thread::sleep(std::time::Duration::from_millis(100));
+                if started.elapsed().as_secs_f64() < 0.5 {
+                    continue;
+                }
+                let b = bar.get_or_insert_with(|| {
+                    let b = indicatif::ProgressBar::new(duration_s.ceil() as u64).with_elapsed(started.elapsed());
+                    if let Ok(style) = indicatif::ProgressStyle::with_template(
+                        "{bar:40} {pos}/{len} s simulated, {elapsed} elapsed, ~{eta} left",
+                    ) {
+                        b.set_style(style);
+                    }
+                    b
+                });
+                b.set_position(progress.t_s() as u64);
+            }
+            if let Some(b) = bar {
+                b.finish_and_clear();
+            }
+        });
+        RunProgress {
+            stop,
+            thread: Some(thread),
+        }
+    }
+}
+
+impl Drop for RunProgress {
+    fn drop(&mut self) {
+        self.stop.store(true, std::sync::atomic::Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
 }
