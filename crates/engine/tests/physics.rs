@@ -64,29 +64,57 @@ fn two_rigid_tanks_equalize_to_volume_weighted_mean() {
 }
 
 #[test]
-fn double_bellows_total_volume_stays_constant_along_a_run() {
+fn double_bellows_chambers_hold_the_air_their_passages_deliver_and_follow_s27_s28() {
+    // Two independent checks on the trace of a tight IEAR run, each sample at 1 kHz:
+    // 1. The air mass p·V/ξ of each chamber changes by the time integral of the signed flows
+    //    of the passages that join it (S11 is mass conservation; a wrong ∂V/∂p coupling, sign
+    //    or passage end would move 1e-5 kg). The trapezoid rule on 1 ms samples of a flow
+    //    that is continuous (Γ ramps, S40) errs by ~2e-9 kg here: tolerance 1e-5 of the air
+    //    that passed through the chamber (8e-4 kg, so ~8e-9 kg).
+    // 2. The recorded volumes are S27/S28, V1,2 = π r² L ± c2 (p1 − p2) with
+    //    c2 = π² r⁴ s² / (2 k (s² + r²)), written out here from the reference geometry.
     let net = double_bellows_s14();
     let mut ctl = airloop_engine::reference::controller(airloop_control::Mechanism::Iear);
-    let out = simulate(
-        &net,
-        &mut ctl,
-        &Options {
-            duration_s: 10.0,
-            record_hz: Some(200.0),
-            ..Options::default()
-        },
-    )
-    .unwrap();
+    let out = simulate(&net, &mut ctl, &tight(10.0, Some(1000.0))).unwrap();
     let tr = out.trace.unwrap();
-    let v0 = tr.volume_m3[C1][0] + tr.volume_m3[C2][0];
-    let mut moved = 0.0f64;
-    for k in 0..tr.len() {
-        let total = tr.volume_m3[C1][k] + tr.volume_m3[C2][k];
-        assert!((total - v0).abs() <= 1e-15, "sample {k}");
-        moved = moved.max((tr.volume_m3[C1][k] - tr.volume_m3[C2][k]).abs());
-        assert!((0.0..=1.0).contains(&tr.gamma[0][k]));
+    let xi = net.air.xi();
+    let (r, s, l, k): (f64, f64, f64, f64) = (7.35e-3, 10e-3, 0.150, 400.0);
+    let pi = std::f64::consts::PI;
+    let c2 = pi * pi * r.powi(4) * s * s / (2.0 * k * (s * s + r * r));
+    for (c, sign) in [(C1, 1.0), (C2, -1.0)] {
+        let mass = |j: usize| tr.p_abs_pa[c][j] * tr.volume_m3[c][j] / xi;
+        let inflow = |j: usize| -> f64 {
+            net.passages
+                .iter()
+                .enumerate()
+                .map(|(q, pas)| {
+                    let f = tr.passage_flow_kg_s[q][j];
+                    f * (f64::from(u8::from(pas.to == Port::Node(c))) - f64::from(u8::from(pas.from == Port::Node(c))))
+                })
+                .sum()
+        };
+        let (mut delivered, mut through, mut worst) = (0.0, 0.0, 0.0f64);
+        for j in 1..tr.len() {
+            let h = tr.t_s[j] - tr.t_s[j - 1];
+            delivered += 0.5 * h * (inflow(j) + inflow(j - 1));
+            through += 0.5 * h * (inflow(j).abs() + inflow(j - 1).abs());
+            worst = worst.max((mass(j) - mass(0) - delivered).abs());
+        }
+        assert!(through > 1e-4, "the chamber must exchange air ({through} kg)");
+        assert!(
+            worst <= 1e-5 * through,
+            "chamber {c}: {worst:.3e} kg off, {through:.3e} kg through"
+        );
+        for j in 0..tr.len() {
+            let v = pi * r * r * l + sign * c2 * (tr.p_abs_pa[C1][j] - tr.p_abs_pa[C2][j]);
+            assert!(
+                (tr.volume_m3[c][j] - v).abs() <= 1e-12 * v,
+                "chamber {c}, t = {}",
+                tr.t_s[j]
+            );
+            assert!((0.0..=1.0).contains(&tr.gamma[0][j]));
+        }
     }
-    assert!(moved > 1e-6, "the chambers must actually deform ({moved} m³)");
 }
 
 #[test]
@@ -226,24 +254,94 @@ fn singular_pressure_matrix_is_an_error_naming_the_chamber_and_time() {
     }
 }
 
-#[test]
-fn all_integrators_agree_on_the_reference_case() {
+/// DIDO on the reference case, 20 s sampled at 1 kHz, traced at 100 Hz.
+fn dido_with(integrator: IntegratorKind, rtol: f64, atol_pa: f64) -> airloop_engine::Outcome {
     let net = double_bellows_s14();
-    let run = |integrator| {
-        let mut ctl = airloop_engine::reference::controller(airloop_control::Mechanism::Dido);
-        let o = Options {
-            duration_s: 20.0,
-            integrator,
-            ..Options::default()
-        };
-        simulate(&net, &mut ctl, &o).unwrap()
+    let mut ctl = airloop_engine::reference::controller(airloop_control::Mechanism::Dido);
+    let mut o = Options {
+        duration_s: 20.0,
+        integrator,
+        atol_pa,
+        record_hz: Some(100.0),
+        ..Options::default()
     };
-    let a = run(IntegratorKind::Dopri5);
-    let b = run(IntegratorKind::Bs23);
-    let c = run(IntegratorKind::Rk4Fixed { h_s: 1e-3 });
-    assert_eq!(a.cycles, b.cycles);
-    assert_eq!(a.cycles, c.cycles);
-    assert!(a.cycles >= 8);
+    o.tolerances.rtol = rtol;
+    simulate(&net, &mut ctl, &o).unwrap()
+}
+
+/// Largest pressure difference of any node at the common trace times, Pa.
+fn max_pressure_gap(a: &airloop_engine::Outcome, b: &airloop_engine::Outcome) -> f64 {
+    let (ta, tb) = (a.trace.as_ref().unwrap(), b.trace.as_ref().unwrap());
+    assert_eq!(ta.t_s, tb.t_s);
+    let mut gap = 0.0f64;
+    for (pa, pb) in ta.p_abs_pa.iter().zip(&tb.p_abs_pa) {
+        for (x, y) in pa.iter().zip(pb) {
+            gap = gap.max((x - y).abs());
+        }
+    }
+    gap
+}
+
+#[test]
+fn all_integrators_converge_to_a_tight_reference_at_common_times() {
+    // Reference: dopri5 at rtol 1e-11, atol 1e-6 Pa (error ≪ 0.01 Pa). Each method, tight
+    // enough that it switches on the same 1 kHz samples, must then follow the same pressures
+    // (all three nodes, every 10 ms over 16 cycles) to its own integration error. Measured:
+    // rk4 at 1 ms 0.09 Pa, dopri5 at 1e-9 0.16 Pa, bs23 at 1e-9 0.01 Pa; tolerance 1 Pa
+    // (5e-6 of the 200 kPa swing), which a wrong stage, dense output or kink would exceed.
+    let reference = dido_with(IntegratorKind::Dopri5, 1e-11, 1e-6);
+    assert!(reference.cycles >= 15);
+    for (name, out) in [
+        ("dopri5", dido_with(IntegratorKind::Dopri5, 1e-9, 1e-3)),
+        ("bs23", dido_with(IntegratorKind::Bs23, 1e-9, 1e-3)),
+        (
+            "rk4 at 1 ms",
+            dido_with(IntegratorKind::Rk4Fixed { h_s: 1e-3 }, 1e-6, 1.0),
+        ),
+    ] {
+        let gap = max_pressure_gap(&out, &reference);
+        assert!(gap < 1.0, "{name}: {gap} Pa from the reference");
+        assert_eq!(out.cycle_ends_s, reference.cycle_ends_s, "{name}");
+    }
+    // rk4 is fourth order: halving the step must shrink its error (measured 0.09 → 0.03 Pa;
+    // the sampled switches, not the order, limit the ratio).
+    let h1 = max_pressure_gap(
+        &dido_with(IntegratorKind::Rk4Fixed { h_s: 1e-3 }, 1e-6, 1.0),
+        &reference,
+    );
+    let h2 = max_pressure_gap(
+        &dido_with(IntegratorKind::Rk4Fixed { h_s: 5e-4 }, 1e-6, 1.0),
+        &reference,
+    );
+    assert!(h2 < 0.5 * h1, "rk4: {h1} Pa at 1 ms, {h2} Pa at 0.5 ms");
+}
+
+#[test]
+fn at_default_tolerances_the_integrators_give_the_reference_indicators() {
+    // At rtol 1e-6, atol 1 Pa, a global error of a few pascals moves a threshold crossing of
+    // the tank (~5 kPa/s while the pump fills) by a few 1 kHz samples: measured up to 5 ms
+    // on a cycle end, so pointwise pressures are not comparable, but the indicators are.
+    // Tolerances: cycle ends within 10 samples (10 ms of a 1.25 s cycle), energized valve
+    // time within 20 samples of 27.7 s (measured 4), pump energy within 1e-5 (measured 3e-6).
+    let reference = dido_with(IntegratorKind::Dopri5, 1e-11, 1e-6);
+    for (name, out) in [
+        ("dopri5", dido_with(IntegratorKind::Dopri5, 1e-6, 1.0)),
+        ("bs23", dido_with(IntegratorKind::Bs23, 1e-6, 1.0)),
+    ] {
+        assert_eq!(out.cycles, reference.cycles, "{name}");
+        for (a, b) in out.cycle_ends_s.iter().zip(&reference.cycle_ends_s) {
+            assert!((a - b).abs() <= 10e-3 + 1e-9, "{name}: cycle end {a} vs {b}");
+        }
+        let on = |o: &airloop_engine::Outcome| o.energy.valve_on_s.iter().sum::<f64>();
+        assert!(
+            (on(&out) - on(&reference)).abs() <= 20e-3,
+            "{name}: valves on {} vs {} s",
+            on(&out),
+            on(&reference)
+        );
+        let (e, e0) = (out.energy.pump_energy_j, reference.energy.pump_energy_j);
+        assert!((e - e0).abs() <= 1e-5 * e0, "{name}: pump energy {e} vs {e0} J");
+    }
 }
 
 #[test]
