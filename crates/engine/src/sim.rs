@@ -445,7 +445,9 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
 
         self.control(0.0);
         let y0 = self.ybuf.clone();
-        self.stepper.reset(&mut self.plant, 0.0, &y0)?;
+        if let Err(e) = self.stepper.reset(&mut self.plant, 0.0, &y0) {
+            return Err(self.diagnosed(e.into()));
+        }
         let ran = match self.opts.mode {
             Mode::Sampled { rate_hz } => self.run_sampled(rate_hz),
             Mode::EventLocated => self.run_events(),
