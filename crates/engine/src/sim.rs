@@ -90,8 +90,9 @@ impl Default for Options {
 
 impl Options {
     pub fn validate(&self) -> Result<(), SimError> {
-        let bad =
-            |field: &str, value: f64, allowed: &str| Err(SimError::Options(format!("{field} = {value}: {allowed}")));
+        let bad = |field: &str, value: f64, allowed: &str| {
+            Err(SimError::Options(format!("{field} = {}: {allowed}", num(value))))
+        };
         if !(self.duration_s.is_finite() && self.duration_s > 0.0) {
             return bad("duration", self.duration_s, "must be a positive number of seconds");
         }
@@ -117,8 +118,19 @@ impl Options {
         if !(self.atol_pa > 0.0) {
             return bad("atol", self.atol_pa, "must be positive (Pa)");
         }
-        if !(t.h_max_s > 0.0 && t.h_min_s > 0.0 && t.h_min_s < t.h_max_s) {
-            return bad("h_max", t.h_max_s, "steps need 0 < h_min < h_max");
+        // Each bound on its own, so that the message names the one that is wrong (report U5).
+        if !(t.h_min_s > 0.0 && t.h_min_s.is_finite()) {
+            return bad("h_min", t.h_min_s, "must be positive (s)");
+        }
+        if !(t.h_max_s > 0.0) {
+            return bad("h_max", t.h_max_s, "must be positive (s)");
+        }
+        if t.h_min_s >= t.h_max_s {
+            return Err(SimError::Options(format!(
+                "h_min = {} s is not below h_max = {} s",
+                num(t.h_min_s),
+                num(t.h_max_s)
+            )));
         }
         self.limits.validate().map_err(SimError::Options)?;
         self.limits.check(self).map_err(SimError::Limit)

@@ -222,3 +222,20 @@ fn the_reference_case_runs_far_inside_the_step_budget_and_publishes_its_progress
     };
     assert!(matches!(run(&net, &tight).0, Err(SimError::WorkBudget { .. })));
 }
+
+#[test]
+fn an_invalid_step_bound_is_reported_under_its_own_name() {
+    // Report U5: h_min = -1 s was reported as "h_max = 0.05: steps need 0 < h_min < h_max".
+    let mut o = Options::default();
+    o.tolerances.h_min_s = -1.0;
+    let msg = o.validate().unwrap_err().to_string();
+    assert!(msg.contains("h_min = -1"), "{msg}");
+    let mut o = Options::default();
+    o.tolerances.h_max_s = -1e300;
+    let msg = o.validate().unwrap_err().to_string();
+    assert!(msg.contains("h_max = -1e300"), "{msg}");
+    let mut o = Options::default();
+    o.tolerances.h_min_s = 1.0;
+    let msg = o.validate().unwrap_err().to_string();
+    assert!(msg.contains("h_min = 1 s is not below h_max = 0.05 s"), "{msg}");
+}
