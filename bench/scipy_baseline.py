@@ -3,8 +3,8 @@
 
 This is what a user would write with scipy instead of using airloop. It serves two purposes:
 a speed baseline for the Rust engine, and an independent cross-check of the physics (it shares
-no code with the Rust crates; formulas are re-typed from docs/model.md (with the
-laminar ISO 6358 form documented in crates/model/src/flow/iso6358.rs; equation numbers refer to the paper's Supporting Information).
+no code with the Rust crates; formulas are re-typed from docs/model.md, including the ISO 6358
+law with its laminar region (§5); equation numbers refer to the paper's Supporting Information).
 
 Two ways of driving solve_ivp:
 
@@ -15,7 +15,7 @@ Two ways of driving solve_ivp:
                    in advance) or at a terminal event on a watched controller threshold. By default
                    the controller still acts at the first 1 kHz sample instant at or after the
                    crossing, so it simulates the *same* sampled controller as --mode sampled;
-                   --act-at-crossing makes it act at the crossing instant instead (MODEL §8 option).
+                   --act-at-crossing makes it act at the crossing instant instead (docs/model.md §8.4).
 
 Units inside: SI, absolute pressure Pa. Output: one JSON object on stdout.
 """
@@ -31,14 +31,14 @@ import time
 import numpy as np
 from scipy.integrate import solve_ivp
 
-# --- Constants (notes/common.md) -------------------------------------------------------------
+# --- Constants (docs/model.md §2) -------------------------------------------------------------
 P_A = 101325.0  # Pa
 T_GAS = 293.15  # K
 R_S = 287.05  # J/(kg K)
 RT = R_S * T_GAS
 RHO_N = P_A / RT  # kg/m³, normal (ANR) density
 
-# --- Case parameters (MODEL §14) --------------------------------------------------------------
+# --- Case parameters (docs/model.md §14) ------------------------------------------------------
 V_TANK = 1e-3  # m³, rigid 1 L tank
 BELLOWS_R = 7.35e-3  # m, geometric mean tube radius
 BELLOWS_S = 10e-3  # m, eccentricity
@@ -89,7 +89,7 @@ class ModelError(RuntimeError):
     """A state outside the model's validity (non-positive volume, singular S11 matrix)."""
 
 
-# --- Flow law (ISO 6358, notes/iso.md) --------------------------------------------------------
+# --- Flow law (ISO 6358, docs/model.md §5) ----------------------------------------------------
 _Q_LAM_FACTOR = (1.0 - ((ISO_R_LAM - ISO_B) / (1.0 - ISO_B)) ** 2) ** ISO_M
 
 
@@ -218,7 +218,7 @@ def air_mass(y) -> float:
     return (y[0] * V_TANK + y[1] * (V0_CHAMBER + dv) + y[2] * (V0_CHAMBER - dv)) / RT
 
 
-# --- Controller (MODEL §8, INFERRED phase semantics) ------------------------------------------
+# --- Controller (docs/model.md §8, INFERRED phase semantics) ----------------------------------
 # A condition is (kind, i, j, threshold): kind "ge": p_i >= a, "le": p_i <= a, "dle": p_i − p_j <= a.
 def margin(cond, y) -> float:
     kind, i, j, a = cond
