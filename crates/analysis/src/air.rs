@@ -1,4 +1,4 @@
-//! Physical constants shared across airloop (see `notes/common.md`).
+//! Physical constants shared across airloop (docs/model.md §2).
 
 use serde::Serialize;
 

@@ -2,7 +2,7 @@
 //!
 //! Samples: `Ψ = V_high/(R_s T)·(−dp_high/dt)` at the smoothed `(p_high, p_low)`, keeping only
 //! samples with `p_high − p_low` above a threshold (near equilibrium the flow is tiny and the
-//! relative derivative noise huge). Two models are fitted: the constrained quartic of iso.md and
+//! relative derivative noise huge). Two models are fitted: the constrained quartic of docs/model.md §5 and
 //! the ISO 6358 law.
 
 use crate::derivative::{SavitzkyGolay, SgConfig};
@@ -140,7 +140,7 @@ pub fn flow_samples(tests: &[FlowTest], v_high_m3: f64, options: FlowSampleOptio
     Ok(out)
 }
 
-/// Index of `a_ik` (multiplying `x^i y^k`) in the S38 coefficient order of iso.md:
+/// Index of `a_ik` (multiplying `x^i y^k`) in the S38 coefficient order of docs/model.md §5:
 /// by total degree, and within a degree by rising power of `x`.
 pub const fn quartic_index(i: usize, k: usize) -> usize {
     let d = i + k;
@@ -156,7 +156,7 @@ pub struct QuarticFlow {
 }
 
 impl QuarticFlow {
-    /// `Ψ` in kg/s, clamped to ≥ 0 (S38 with the iso.md clamp).
+    /// `Ψ` in kg/s, clamped to ≥ 0 (S38 with the clamp of docs/model.md §5).
     pub fn eval(&self, p_high_pa: f64, p_low_pa: f64) -> f64 {
         self.eval_raw(poly_variable(p_high_pa), poly_variable(p_low_pa))
             .max(0.0)
@@ -195,7 +195,7 @@ impl QuarticFit {
 }
 
 /// Fits `Ψ = (x − y)·g(x, y)` with `g` a full cubic (10 unknowns) and expands it to the 15 S38
-/// coefficients, so `Ψ(p, p) = 0` holds exactly (iso.md).
+/// coefficients, so `Ψ(p, p) = 0` holds exactly (docs/model.md §5).
 pub fn fit_quartic(samples: &FlowSamples) -> Result<QuarticFit, FitError> {
     const WHAT: &str = "quartic flow-function fit";
     samples.check(WHAT, 10)?;
@@ -234,7 +234,7 @@ pub fn fit_quartic(samples: &FlowSamples) -> Result<QuarticFit, FitError> {
     })
 }
 
-/// ISO 6358 parameters (iso.md).
+/// ISO 6358 parameters (docs/model.md §5).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Iso6358 {
     /// Sonic conductance, m³/(s·Pa) at ANR (1 dm³/(s·bar) = 1e-8).
@@ -257,7 +257,7 @@ impl Iso6358 {
     }
 }
 
-/// `Q/(C ρ_n p_high)` as a function of the pressure ratio `r` (iso.md).
+/// `Q/(C ρ_n p_high)` as a function of the pressure ratio `r` (docs/model.md §5).
 fn iso_shape(r: f64, b: f64, m: f64, r_lam: f64) -> f64 {
     let sub = |r: f64| {
         let s = (r - b) / (1.0 - b);

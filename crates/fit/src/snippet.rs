@@ -4,7 +4,7 @@
 //! Quantities carry their unit in a string (`"3 L/min"`, `"200 kPa"` gauge, `"0.2 s"`) as the
 //! config files do; dimensionless numbers are bare floats. Polynomial coefficients are in kg/s
 //! (flow) or W (power) per power of the gauge pressure in units of 100 kPa, the S38 convention of
-//! iso.md. The exact key names live in [`keys`]; each snippet starts with a comment giving the fit
+//! docs/model.md §5. The exact key names live in [`keys`]; each snippet starts with a comment giving the fit
 //! quality, so a pasted block keeps its provenance.
 //!
 //! ```toml
@@ -247,7 +247,7 @@ pub fn iso6358_snippet(name: &str, fit: &Iso6358Fit) -> Result<String, FitError>
     Ok(s)
 }
 
-/// `[flow_law.NAME]` for a quartic fit (coefficients in the S38 order of iso.md, kg/s).
+/// `[flow_law.NAME]` for a quartic fit (coefficients in the S38 order of docs/model.md §5, kg/s).
 pub fn quartic_snippet(name: &str, fit: &QuarticFit) -> Result<String, FitError> {
     use keys::*;
     check_name(name)?;

@@ -15,7 +15,7 @@ pub const R_S_T: f64 = R_S * T_K;
 pub const RHO_N: f64 = P_ATM_PA / (R_S * T_K);
 /// 1 dm³/(s·bar) in m³/(s·Pa), the datasheet unit of the ISO 6358 sonic conductance.
 pub const DM3_PER_S_BAR: f64 = 1e-8;
-/// Pressure scale of the polynomial variables `x = (p − p_a)/1e5` (S38, iso.md).
+/// Pressure scale of the polynomial variables `x = (p − p_a)/1e5` (S38, docs/model.md §5).
 pub const POLY_PRESSURE_SCALE_PA: f64 = 1e5;
 
 /// Gauge kPa → absolute Pa.
