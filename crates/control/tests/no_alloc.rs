@@ -4,18 +4,23 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout as AllocLayout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use airloop_control::{Controller, Mechanism, PhaseController, Thresholds};
 use common::{g, layout};
 
 struct Counting;
-static COUNTING: AtomicBool = AtomicBool::new(false);
+// Per thread: the test harness allocates on its own threads while a test runs, and those
+// allocations are not the controller's.
+thread_local! {
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: AllocLayout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if COUNTING.with(Cell::get) {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         unsafe { System.alloc(l) }
@@ -63,7 +68,7 @@ fn control_loop_does_not_allocate() {
         let atm = g(0.0);
         let mut p = [atm, atm, atm, g(122.0), g(5.0)];
         let mut cycles = 0;
-        COUNTING.store(true, Ordering::SeqCst);
+        COUNTING.with(|c| c.set(true));
         for i in 0..20_000u32 {
             let t = f64::from(i) * 1e-3;
             ctl.update(t, &p, &mut cmd);
@@ -73,7 +78,7 @@ fn control_loop_does_not_allocate() {
             cycles = ctl.status().cycles;
             plant_step(&lay, &cmd.valves, &mut p);
         }
-        COUNTING.store(false, Ordering::SeqCst);
+        COUNTING.with(|c| c.set(false));
         assert_eq!(ALLOCS.load(Ordering::SeqCst), 0, "{m} allocated");
         assert!(cycles > 0, "{m} never cycled");
         assert!(ctl.status().stall.is_none(), "{m}: {:?}", ctl.status());
