@@ -4,6 +4,8 @@ use std::fmt;
 
 use thiserror::Error;
 
+use crate::num::Num;
+
 /// Where in the input a bad value sits.
 ///
 /// A [`crate::Record`] built in memory counts samples from 0; a record read from CSV reports the
@@ -29,21 +31,27 @@ impl fmt::Display for RowRef {
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum AnalysisError {
     /// A sample is NaN or infinite.
-    #[error("column '{column}', {row}: value {value} is not a finite number; every sample must be finite")]
+    #[error("column '{column}', {row}: value {} is not a finite number; every sample must be finite", Num(*value))]
     NotFinite { column: String, row: RowRef, value: f64 },
     /// Two samples carry the same time.
     #[error(
-        "column 't_s', {row}: duplicate time {t_s} s (same as the previous sample); time must be strictly increasing"
+        "column 't_s', {row}: duplicate time {} s (same as the previous sample); time must be strictly increasing",
+        Num(*t_s)
     )]
     DuplicateTime { row: RowRef, t_s: f64 },
     /// Time runs backwards.
     #[error(
-        "column 't_s', {row}: time {t_s} s is before the previous sample's {previous_s} s; time must be sorted ascending"
+        "column 't_s', {row}: time {} s is before the previous sample's {} s; time must be sorted ascending",
+        Num(*t_s),
+        Num(*previous_s)
     )]
     UnsortedTime { row: RowRef, t_s: f64, previous_s: f64 },
     /// The time step before `row` is larger than the gap rule allows.
     #[error(
-        "column 't_s', {row}: gap of {step_s} s after the previous sample (t = {previous_s} s); the largest step allowed is {max_step_s} s"
+        "column 't_s', {row}: gap of {} s after the previous sample (t = {} s); the largest step allowed is {} s",
+        Num(*step_s),
+        Num(*previous_s),
+        Num(*max_step_s)
     )]
     TimeGap {
         row: RowRef,
@@ -61,12 +69,40 @@ pub enum AnalysisError {
     /// A column the analysis needs is absent.
     #[error("missing column '{column}': {why}")]
     MissingColumn { column: String, why: String },
-    /// A column name appears twice.
-    #[error("column '{column}' is given twice; column names must be unique")]
-    DuplicateColumn { column: String },
+    /// A column appears twice (in a file, or under two spellings of one quantity, e.g.
+    /// `p_c1_kpa` and `p_c1_bar`): which one to use would be a guess.
+    #[error(
+        "column '{column}' is given twice, as columns {first} and {second} (counting from 1); each quantity may have one column only"
+    )]
+    DuplicateColumn {
+        column: String,
+        first: usize,
+        second: usize,
+    },
     /// Too few samples to form even one interval.
-    #[error("the record has {found} samples; at least {needed} are needed")]
+    #[error("the record has {found} sample(s); at least {needed} are needed to form one time step")]
     TooFewSamples { found: usize, needed: usize },
+    /// A value that cannot be negative (a power, a frequency) is.
+    #[error("column '{column}', {row}: {} {unit} is negative; allowed: {allowed}", Num(*value))]
+    Negative {
+        column: String,
+        row: RowRef,
+        value: f64,
+        unit: &'static str,
+        allowed: &'static str,
+    },
+    /// The input is larger than the reader's bound (a device such as /dev/zero, or a runaway file).
+    #[error("the input is larger than the limit of {limit_bytes} bytes")]
+    TooLarge { limit_bytes: u64 },
+    /// The input is not a regular file (a device, a FIFO, a directory).
+    #[error("'{path}' is not a regular file; a log must be a file (devices, FIFOs and directories are refused)")]
+    NotAFile { path: String },
+    /// The last line has no line end: the file was most likely cut while it was written, and its
+    /// last cell may be a fragment of a number (`8.` of `8.2004`).
+    #[error(
+        "line {line}, the last, has no line end: the file looks cut off while it was written (its last cell may be a fragment of a number); a complete log ends with a line end, add one if this file is complete"
+    )]
+    TruncatedLastLine { line: usize },
     /// A column name ends in a unit the reader does not know.
     #[error("column '{column}': unknown or missing unit '{unit}'; allowed units: {allowed}")]
     UnknownUnit {
@@ -87,7 +123,8 @@ pub enum AnalysisError {
     Csv(String),
     /// A pressure that must be positive (it enters ln(p/p_a)) is not.
     #[error(
-        "column '{column}', {row}: absolute pressure {value} Pa is not positive; absolute pressures must be > 0 Pa"
+        "column '{column}', {row}: absolute pressure {} Pa is not positive; absolute pressures must be > 0 Pa",
+        Num(*value)
     )]
     PressureNotPositive { column: String, row: RowRef, value: f64 },
     /// Fewer cycle starts than the analysis needs.
@@ -99,7 +136,10 @@ pub enum AnalysisError {
     },
     /// An explicit cycle start lies outside the recorded time.
     #[error(
-        "cycle start {index} at {t_s} s lies outside the record [{t_first_s}, {t_last_s}] s or is not after the previous start"
+        "cycle start {index} at {} s lies outside the record [{}, {}] s or is not after the previous start",
+        Num(*t_s),
+        Num(*t_first_s),
+        Num(*t_last_s)
     )]
     BadCycleStart {
         index: usize,
@@ -108,7 +148,7 @@ pub enum AnalysisError {
         t_last_s: f64,
     },
     /// A configuration number out of its range.
-    #[error("parameter '{name}' = {value} is invalid; allowed: {allowed}")]
+    #[error("parameter '{name}' = {} is invalid; allowed: {allowed}", Num(*value))]
     InvalidParameter {
         name: &'static str,
         value: f64,
@@ -116,7 +156,9 @@ pub enum AnalysisError {
     },
     /// The pump power curve returned an unusable number.
     #[error(
-        "pump power curve returned {watts} W at p_tank = {p_tank_abs_pa} Pa (absolute, {row}); it must return a finite power >= 0 W"
+        "pump power curve returned {} W at p_tank = {} Pa (absolute, {row}); it must return a finite power >= 0 W",
+        Num(*watts),
+        Num(*p_tank_abs_pa)
     )]
     BadPumpPower {
         row: RowRef,
@@ -124,7 +166,13 @@ pub enum AnalysisError {
         watts: f64,
     },
     /// The averaging window is not inside the recorded time of a series.
-    #[error("window [{start_s}, {end_s}] s is not inside the time of '{series}' [{t_first_s}, {t_last_s}] s")]
+    #[error(
+        "window [{}, {}] s is not inside the time of '{series}' [{}, {}] s",
+        Num(*start_s),
+        Num(*end_s),
+        Num(*t_first_s),
+        Num(*t_last_s)
+    )]
     WindowOutsideSeries {
         series: String,
         start_s: f64,
@@ -133,11 +181,32 @@ pub enum AnalysisError {
         t_last_s: f64,
     },
     /// Repeat statistics need n >= 2 for a sample standard deviation.
-    #[error("group '{group}' has {n} runs; sample statistics need at least 2")]
-    TooFewRuns { group: String, n: usize },
+    #[error(
+        "group '{group}'{} has {n} run(s); sample statistics need at least 2",
+        lines_text(lines)
+    )]
+    TooFewRuns {
+        group: String,
+        n: usize,
+        /// The file lines of the group's rows (empty for runs given in memory).
+        lines: Vec<usize>,
+    },
     /// The mean frequency is zero, so e = P/f is undefined.
-    #[error("mean frequency of group '{group}' is {frequency_hz} Hz; energy per cycle needs f > 0")]
+    #[error("mean frequency of group '{group}' is {} Hz; energy per cycle needs f > 0", Num(*frequency_hz))]
     ZeroFrequency { group: String, frequency_hz: f64 },
+}
+
+/// ` (lines 2, 7)` for a message, or nothing when no line is known.
+fn lines_text(lines: &[usize]) -> String {
+    match lines {
+        [] => String::new(),
+        [l] => format!(" (line {l})"),
+        _ => {
+            let shown: Vec<String> = lines.iter().take(10).map(|l| l.to_string()).collect();
+            let more = if lines.len() > 10 { ", …" } else { "" };
+            format!(" (lines {}{more})", shown.join(", "))
+        }
+    }
 }
 
 impl AnalysisError {
@@ -175,6 +244,19 @@ impl AnalysisError {
                 column,
                 row: map(row),
                 value,
+            },
+            AnalysisError::Negative {
+                column,
+                row,
+                value,
+                unit,
+                allowed,
+            } => AnalysisError::Negative {
+                column,
+                row: map(row),
+                value,
+                unit,
+                allowed,
             },
             other => other,
         }

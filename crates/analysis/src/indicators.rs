@@ -30,11 +30,26 @@ impl std::fmt::Debug for PumpPower<'_> {
     }
 }
 
+/// Where the valves' electric power comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+pub enum ValvePower {
+    /// The record's `valves_power_w` column when it has one (held between samples, as the
+    /// commands it follows), else N · P_valve. A simulated trace carries the column, so the
+    /// indicators of a trace read back equal the run's, whatever each valve draws.
+    #[default]
+    Auto,
+    /// Always N · P_valve with [`IndicatorConfig::power_per_valve_w`], ignoring the column.
+    PerValve,
+}
+
 /// Settings of the indicator computation.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct IndicatorConfig {
-    /// Electric power of one energized valve P_valve, W.
+    /// Electric power of one energized valve P_valve, W (used when the record has no valve
+    /// power column, or with [`ValvePower::PerValve`]).
     pub power_per_valve_w: f64,
+    /// Where P_valves comes from.
+    pub valve_power: ValvePower,
     /// Where cycle boundaries come from.
     pub cycles: CycleSource,
     /// Steady-state test and window length.
@@ -49,6 +64,7 @@ impl IndicatorConfig {
     pub fn new(power_per_valve_w: f64) -> Self {
         IndicatorConfig {
             power_per_valve_w,
+            valve_power: ValvePower::Auto,
             cycles: CycleSource::Auto,
             steady: SteadyConfig::default(),
             atmosphere_pa: P_ATM_PA,
@@ -69,9 +85,10 @@ pub struct Indicators {
     pub tank_pressure_gauge_kpa: f64,
     /// N: time-weighted average number of energized valves (dimensionless).
     pub energized_valves_mean: f64,
-    /// P_valve used, W per energized valve.
+    /// P_valve, W per energized valve: the configured one, or P_valves / N when the valve power
+    /// was measured (the configured one when N = 0).
     pub power_per_valve_w: f64,
-    /// P_valves = N · P_valve, W.
+    /// P_valves = N · P_valve, or the time average of the measured valve power, W.
     pub valve_power_w: f64,
     /// P_pump: time-averaged pump electric power, W.
     pub pump_power_w: f64,
@@ -167,7 +184,8 @@ fn checked_cycles(record: &Record, starts: &[f64], source: &CycleSource) -> Resu
 ///
 /// - f = cycles / duration;
 /// - p_tank = (1/Δt)∫p_tank dt (trapezoidal);
-/// - N = (1/Δt) Σ_valves ∫ cmd dt (commands held between samples); P_valves = N·P_valve;
+/// - N = (1/Δt) Σ_valves ∫ cmd dt (commands held between samples); P_valves = N·P_valve, or
+///   (1/Δt)∫P_valves dt (held) of a measured valve power column ([`ValvePower`]);
 /// - P_pump = (1/Δt)∫P_pump dt; P = P_valves + P_pump; e = P/f.
 pub fn indicators_over(
     record: &Record,
@@ -203,7 +221,18 @@ pub fn indicators_over(
         .map(|(_, cmd)| series::integrate_held(t, cmd, a, b))
         .sum();
     let energized_valves_mean = energized_s / duration_s;
-    let valve_power_w = energized_valves_mean * p_valve;
+    let (valve_power_w, p_valve) = match (config.valve_power, record.valve_power_w()) {
+        (ValvePower::Auto, Some(w)) => {
+            let mean = series::integrate_held_f64(t, w, a, b) / duration_s;
+            let per_valve = if energized_valves_mean > 0.0 {
+                mean / energized_valves_mean
+            } else {
+                p_valve
+            };
+            (mean, per_valve)
+        }
+        _ => (energized_valves_mean * p_valve, p_valve),
+    };
     let pump_power_w = mean_pump_power(record, pump, a, b)?;
     let system_power_w = valve_power_w + pump_power_w;
     let energy_j_per_cycle = system_power_w / frequency_hz;

@@ -44,12 +44,16 @@
 //! | `p_<chamber>_<unit>` | chamber pressure (any name but `tank`) | as above |
 //! | `valve_<name>` | valve command, `0`/`1` (1 = energized) | – |
 //! | `pump` | pump running, `0`/`1` | – |
-//! | `pump_power_w` | measured pump electric power | `w` |
+//! | `pump_power_w` | measured pump electric power (≥ 0) | `w` |
+//! | `valves_power_w` | electric power of all valves together (≥ 0), held like the commands; when present P_valves is its average instead of N·P_valve ([`ValvePower`]) | `w` |
 //!
 //! A pressure, time or pump-power column with another unit suffix (e.g. `p_c1_psi`) is an
 //! error that names the column and the allowed units. Other columns (temperature, force, …)
 //! are ignored and listed in [`MeasuredLog::ignored_columns`]. Errors about cells name the
-//! column and the file line (header = line 1).
+//! column and the file line (header = line 1). Two columns for one quantity are an error naming
+//! both positions. The last line must end with a line end (a file cut while written is refused),
+//! and the input is bounded ([`LogCsvOptions::max_bytes`], [`LogInput`]); a path must be a
+//! regular file. Numbers in messages are in engineering form ([`Num`]).
 //!
 //! ```text
 //! t_s, p_tank_kpa, p_c1_kpa, p_c2_kpa, valve_in1, valve_out1, valve_in2, valve_out2, pump, pump_power_w
@@ -94,6 +98,7 @@ pub mod energy;
 pub mod error;
 pub mod indicators;
 pub mod log_csv;
+pub mod num;
 pub mod record;
 mod series;
 pub mod stats;
@@ -102,8 +107,9 @@ pub mod steady;
 pub use air::{Air, J_PER_MWH, P_ATM_PA, R_S_AIR, T_AIR_K};
 pub use energy::{EnergyAccount, PassageExergy, PassageFlow, PassageRole, energy_account};
 pub use error::{AnalysisError, Result, RowRef};
-pub use indicators::{Assessment, IndicatorConfig, Indicators, PumpPower, analyze, indicators_over};
-pub use log_csv::{LogCsvOptions, MeasuredLog, read_log_csv, read_log_csv_path};
+pub use indicators::{Assessment, IndicatorConfig, Indicators, PumpPower, ValvePower, analyze, indicators_over};
+pub use log_csv::{DEFAULT_MAX_LOG_BYTES, LogCsvOptions, LogInput, MeasuredLog, read_log_csv, read_log_csv_path};
+pub use num::{Num, eng};
 pub use record::{CycleSource, GapRule, Record, RecordBuilder};
 pub use stats::{
     GroupBy, GroupStats, MeanStd, RepeatStats, RunResult, energy_per_cycle_std, read_results_csv,
@@ -111,5 +117,5 @@ pub use stats::{
 };
 pub use steady::{
     CycleSummary, CycleWindow, SteadyConfig, SteadyCriterion, SteadyVerdict, TransientReason, assess_steady,
-    cycle_summaries,
+    cycle_summaries, widened_window_s,
 };

@@ -1,6 +1,7 @@
 //! Reader for measured logs in CSV (format documented at the crate root).
 
-use std::io;
+use std::collections::HashMap;
+use std::io::{self, Read};
 use std::path::Path;
 
 use serde::Serialize;
@@ -13,6 +14,10 @@ const PRESSURE_UNITS: &str = "kpa, pa, bar (gauge) or kpa_abs, pa_abs, bar_abs (
 const TIME_UNITS: &str = "s, ms";
 const POWER_UNITS: &str = "w";
 
+/// Default bound on the size of a log, bytes (1 GiB): a bench log at 1 kHz with ten columns
+/// is ~60 MB per hour, and the reader holds about as many bytes of numbers as it reads.
+pub const DEFAULT_MAX_LOG_BYTES: u64 = 1 << 30;
+
 /// Options of the log reader.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct LogCsvOptions {
@@ -20,6 +25,8 @@ pub struct LogCsvOptions {
     pub atmosphere_pa: f64,
     /// Gap check on the time column.
     pub gap_rule: GapRule,
+    /// Largest input read, bytes ([`AnalysisError::TooLarge`] beyond it).
+    pub max_bytes: u64,
 }
 
 impl Default for LogCsvOptions {
@@ -27,8 +34,105 @@ impl Default for LogCsvOptions {
         LogCsvOptions {
             atmosphere_pa: P_ATM_PA,
             gap_rule: GapRule::default(),
+            max_bytes: DEFAULT_MAX_LOG_BYTES,
         }
     }
+}
+
+/// A log's byte stream, bounded and checked for a cut-off end: every log reader wraps its input
+/// in one, so that `/dev/zero` or a runaway file stops at a limit instead of exhausting memory,
+/// and a file cut while it was written (its last cell a fragment such as `8.` of `8.2004`) is
+/// refused instead of read as a smaller number.
+///
+/// ```
+/// use std::io::Read;
+/// use airloop_analysis::LogInput;
+/// let mut input = LogInput::new("t_s,p\n0,1\n0.1,8.".as_bytes(), 1000);
+/// let mut text = String::new();
+/// input.read_to_string(&mut text).unwrap();
+/// assert!(input.check_complete().is_err()); // no line end after `8.`
+/// let mut big = LogInput::new(std::io::repeat(b'0'), 1000);
+/// assert!(big.read_to_end(&mut Vec::new()).is_err() && big.exceeded());
+/// ```
+#[derive(Debug)]
+pub struct LogInput<R> {
+    inner: R,
+    limit_bytes: u64,
+    bytes: u64,
+    line_ends: u64,
+    last: Option<u8>,
+    exceeded: bool,
+}
+
+impl<R: Read> LogInput<R> {
+    /// Wrap `inner`; reading more than `limit_bytes` bytes is an error.
+    pub fn new(inner: R, limit_bytes: u64) -> Self {
+        LogInput {
+            inner,
+            limit_bytes,
+            bytes: 0,
+            line_ends: 0,
+            last: None,
+            exceeded: false,
+        }
+    }
+
+    /// True when the input went beyond the limit (the read that crossed it failed).
+    pub fn exceeded(&self) -> bool {
+        self.exceeded
+    }
+
+    /// The error for an input beyond the limit.
+    pub fn too_large(&self) -> AnalysisError {
+        AnalysisError::TooLarge {
+            limit_bytes: self.limit_bytes,
+        }
+    }
+
+    /// After the whole input is read: `Ok` when it is empty or ends with a line end, else
+    /// [`AnalysisError::TruncatedLastLine`] with the number of the last line.
+    pub fn check_complete(&self) -> Result<()> {
+        match self.last {
+            None | Some(b'\n') | Some(b'\r') => Ok(()),
+            Some(_) => Err(AnalysisError::TruncatedLastLine {
+                line: (self.line_ends + 1) as usize,
+            }),
+        }
+    }
+}
+
+impl<R: Read> Read for LogInput<R> {
+    fn read(&mut self, buf: &mut [u8]) -> io::Result<usize> {
+        // Ask for one byte beyond the limit at most, to tell "exactly at" from "beyond".
+        let room = (self.limit_bytes - self.bytes.min(self.limit_bytes)).saturating_add(1);
+        let want = buf.len().min(usize::try_from(room).unwrap_or(usize::MAX));
+        let n = self.inner.read(&mut buf[..want])?;
+        self.bytes += n as u64;
+        if self.bytes > self.limit_bytes {
+            self.exceeded = true;
+            return Err(io::Error::other(self.too_large().to_string()));
+        }
+        if n > 0 {
+            self.last = Some(buf[n - 1]);
+            self.line_ends += buf[..n].iter().filter(|&&b| b == b'\n').count() as u64;
+        }
+        Ok(n)
+    }
+}
+
+/// Open a log file for reading: a regular file (devices, FIFOs and directories are refused
+/// before a byte is read) of at most `limit_bytes` bytes.
+pub fn open_log_file(path: &Path, limit_bytes: u64) -> Result<LogInput<std::fs::File>> {
+    let shown = path.display().to_string();
+    let meta = std::fs::metadata(path).map_err(|e| AnalysisError::Csv(format!("cannot open '{shown}': {e}")))?;
+    if !meta.is_file() {
+        return Err(AnalysisError::NotAFile { path: shown });
+    }
+    if meta.len() > limit_bytes {
+        return Err(AnalysisError::TooLarge { limit_bytes });
+    }
+    let file = std::fs::File::open(path).map_err(|e| AnalysisError::Csv(format!("cannot open '{shown}': {e}")))?;
+    Ok(LogInput::new(file, limit_bytes))
 }
 
 /// A measured log read from CSV.
@@ -40,7 +144,7 @@ pub struct MeasuredLog {
     pub ignored_columns: Vec<String>,
 }
 
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
 enum Target {
     Time,
     Tank,
@@ -48,6 +152,7 @@ enum Target {
     Valve(String),
     Pump,
     PumpPower,
+    ValvePower,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -131,28 +236,31 @@ fn classify(header: &str, atmosphere_pa: f64) -> Result<Option<Column>> {
     if h == "pump" {
         return column(Target::Pump, 1.0, 0.0);
     }
-    if h == "pump_power" || h.starts_with("pump_power_") {
-        let unit = h.strip_prefix("pump_power_").unwrap_or("");
-        return match unit {
-            "w" => column(Target::PumpPower, 1.0, 0.0),
-            _ => Err(unknown_unit(header, unit, POWER_UNITS)),
-        };
+    for (prefix, target) in [("pump_power", Target::PumpPower), ("valves_power", Target::ValvePower)] {
+        if h == prefix || h.strip_prefix(prefix).is_some_and(|r| r.starts_with('_')) {
+            let unit = h.strip_prefix(prefix).and_then(|r| r.strip_prefix('_')).unwrap_or("");
+            return match unit {
+                "w" => column(target, 1.0, 0.0),
+                _ => Err(unknown_unit(header, unit, POWER_UNITS)),
+            };
+        }
     }
     Ok(None)
 }
 
-/// Read a measured log from a CSV file.
+/// Read a measured log from a CSV file: a regular file of at most `options.max_bytes`.
 pub fn read_log_csv_path(path: impl AsRef<Path>, options: &LogCsvOptions) -> Result<MeasuredLog> {
-    let path = path.as_ref();
-    let file =
-        std::fs::File::open(path).map_err(|e| AnalysisError::Csv(format!("cannot open '{}': {e}", path.display())))?;
-    read_log_csv(file, options)
+    let input = open_log_file(path.as_ref(), options.max_bytes)?;
+    read_log_csv(input, options)
 }
 
 /// Read a measured log from CSV text (see the crate documentation for the format).
 ///
 /// Errors name the column and the file line (header = line 1): unknown units, empty or
-/// unreadable cells, NaN, valve/pump cells other than 0/1, unsorted or duplicate time, gaps.
+/// unreadable cells, NaN, negative powers, valve/pump cells other than 0/1, unsorted or
+/// duplicate time, gaps, two columns for one quantity (with both positions), more than
+/// `options.max_bytes` of input, a last line without a line end (a file cut while written).
+/// Work is linear in the size of the input (80,000 columns are read in well under a second).
 pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<MeasuredLog> {
     if !(options.atmosphere_pa.is_finite() && options.atmosphere_pa > 0.0) {
         return Err(AnalysisError::InvalidParameter {
@@ -164,16 +272,35 @@ pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<M
     let mut csv = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
-        .from_reader(reader);
-    let headers = csv.headers()?.clone();
+        .from_reader(LogInput::new(reader, options.max_bytes));
+    let bounded = |csv: &csv::Reader<LogInput<R>>, e: csv::Error| {
+        if csv.get_ref().exceeded() {
+            csv.get_ref().too_large()
+        } else {
+            AnalysisError::from(e)
+        }
+    };
+    let headers = match csv.headers() {
+        Ok(h) => h.clone(),
+        Err(e) => return Err(bounded(&csv, e)),
+    };
     let mut columns: Vec<Option<Column>> = Vec::with_capacity(headers.len());
     let mut ignored_columns = Vec::new();
-    for header in headers.iter() {
+    // Hashed, so that a header of n columns is checked in O(n), not O(n²).
+    let mut position_of: HashMap<Target, usize> = HashMap::new();
+    for (j, header) in headers.iter().enumerate() {
         let c = classify(header, options.atmosphere_pa)?;
         if let Some(c) = &c {
-            if columns.iter().flatten().any(|o| o.target == c.target) {
+            if let Some(first) = position_of.insert(c.target.clone(), j) {
+                let column = if headers[first] == *header {
+                    header.to_string()
+                } else {
+                    format!("{header}' (the same quantity as '{}')", &headers[first])
+                };
                 return Err(AnalysisError::DuplicateColumn {
-                    column: header.to_string(),
+                    column,
+                    first: first + 1,
+                    second: j + 1,
                 });
             }
         } else {
@@ -189,7 +316,7 @@ pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<M
             "the tank pressure column p_tank_<unit> is required",
         ),
     ] {
-        if !columns.iter().flatten().any(|c| c.target == target) {
+        if !position_of.contains_key(&target) {
             return Err(AnalysisError::MissingColumn {
                 column: name.to_string(),
                 why: why.to_string(),
@@ -199,8 +326,11 @@ pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<M
 
     let mut values: Vec<Vec<f64>> = vec![Vec::new(); columns.len()];
     let mut line_of_sample = Vec::new();
-    for row in csv.records() {
-        let row = row?;
+    let mut records = csv.records();
+    // `while let`, not `for`: the loop needs the reader back to tell a bound from a CSV error.
+    #[allow(clippy::while_let_on_iterator)]
+    while let Some(row) = records.next() {
+        let row = row.map_err(|e| bounded(records.reader(), e))?;
         let line = row.position().map_or(0, |p| p.line() as usize);
         line_of_sample.push(line);
         for (j, column) in columns.iter().enumerate() {
@@ -210,12 +340,9 @@ pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<M
         }
     }
 
-    let take = |target: &Target| -> Option<Vec<f64>> {
-        columns
-            .iter()
-            .position(|c| c.as_ref().is_some_and(|c| &c.target == target))
-            .map(|j| values[j].clone())
-    };
+    drop(records);
+    csv.get_ref().check_complete()?;
+    let take = |target: &Target| -> Option<Vec<f64>> { position_of.get(target).map(|&j| values[j].clone()) };
     let t_s = take(&Target::Time).unwrap_or_default();
     let p_tank = take(&Target::Tank).unwrap_or_default();
     let mut builder = Record::builder(t_s, p_tank).gap_rule(options.gap_rule);
@@ -226,6 +353,7 @@ pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<M
             Target::Valve(name) => builder.valve(name.clone(), to_bool(&values[j])),
             Target::Pump => builder.pump_on(to_bool(&values[j])),
             Target::PumpPower => builder.pump_power_w(values[j].clone()),
+            Target::ValvePower => builder.valve_power_w(values[j].clone()),
             Target::Time | Target::Tank => builder,
         };
     }

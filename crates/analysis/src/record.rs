@@ -36,6 +36,7 @@ pub struct Record {
     valves: Vec<(String, Vec<bool>)>,
     pump_on: Option<Vec<bool>>,
     pump_power_w: Option<Vec<f64>>,
+    valve_power_w: Option<Vec<f64>>,
     cycle_starts_s: Option<Vec<f64>>,
 }
 
@@ -48,6 +49,7 @@ pub struct RecordBuilder {
     valves: Vec<(String, Vec<bool>)>,
     pump_on: Option<Vec<bool>>,
     pump_power_w: Option<Vec<f64>>,
+    valve_power_w: Option<Vec<f64>>,
     cycle_starts_s: Option<Vec<f64>>,
     gap_rule: GapRule,
 }
@@ -77,6 +79,14 @@ impl RecordBuilder {
         self
     }
 
+    /// Set the electric power of all valves together (W), a function of the valve commands and
+    /// so, like them, held from its sample to the next (a simulator's `valves_power_w`). When
+    /// present, P_valves is its time average instead of N · P_valve ([`crate::ValvePower`]).
+    pub fn valve_power_w(mut self, power_w: Vec<f64>) -> Self {
+        self.valve_power_w = Some(power_w);
+        self
+    }
+
     /// Set explicit cycle start times (s), e.g. from a simulator's controller.
     pub fn cycle_starts_s(mut self, starts_s: Vec<f64>) -> Self {
         self.cycle_starts_s = Some(starts_s);
@@ -92,8 +102,8 @@ impl RecordBuilder {
     /// Validate every column and build the record.
     ///
     /// Errors: fewer than 2 samples, NaN/infinite values, duplicate or unsorted time, gaps,
-    /// length mismatch, duplicate names, non-positive absolute pressure, cycle starts outside the
-    /// record or not increasing. Each error names the column and the sample.
+    /// length mismatch, duplicate names, non-positive absolute pressure, negative power, cycle
+    /// starts outside the record or not increasing. Each error names the column and the sample.
     pub fn build(self) -> Result<Record> {
         let n = self.t_s.len();
         if n < 2 {
@@ -102,24 +112,24 @@ impl RecordBuilder {
         check_finite("t_s", &self.t_s)?;
         check_time(&self.t_s, self.gap_rule)?;
         check_pressure("p_tank", &self.p_tank_abs_pa, n)?;
-        let mut names: Vec<&str> = Vec::new();
+        check_unique(self.chambers.iter().map(|(name, _)| name.as_str()), "p_")?;
         for (name, p) in &self.chambers {
-            let column = format!("p_{name}");
-            check_unique(&mut names, name, &column)?;
-            check_pressure(&column, p, n)?;
+            check_pressure(&format!("p_{name}"), p, n)?;
         }
-        let mut valve_names: Vec<&str> = Vec::new();
+        check_unique(self.valves.iter().map(|(name, _)| name.as_str()), "valve_")?;
         for (name, v) in &self.valves {
-            let column = format!("valve_{name}");
-            check_unique(&mut valve_names, name, &column)?;
-            check_len(&column, v.len(), n)?;
+            check_len(&format!("valve_{name}"), v.len(), n)?;
         }
         if let Some(on) = &self.pump_on {
             check_len("pump", on.len(), n)?;
         }
-        if let Some(w) = &self.pump_power_w {
-            check_len("pump_power_w", w.len(), n)?;
-            check_finite("pump_power_w", w)?;
+        for (column, w) in [
+            ("pump_power_w", &self.pump_power_w),
+            ("valves_power_w", &self.valve_power_w),
+        ] {
+            if let Some(w) = w {
+                check_power(column, w, n)?;
+            }
         }
         if let Some(starts) = &self.cycle_starts_s {
             check_cycle_starts(starts, self.t_s[0], self.t_s[n - 1])?;
@@ -131,19 +141,42 @@ impl RecordBuilder {
             valves: self.valves,
             pump_on: self.pump_on,
             pump_power_w: self.pump_power_w,
+            valve_power_w: self.valve_power_w,
             cycle_starts_s: self.cycle_starts_s,
         })
     }
 }
 
-fn check_unique<'a>(seen: &mut Vec<&'a str>, name: &'a str, column: &str) -> Result<()> {
-    if seen.contains(&name) {
-        return Err(AnalysisError::DuplicateColumn {
-            column: column.to_string(),
-        });
+/// Names must be unique; positions in the error count from 1 among the names of that kind.
+/// A hash set, so that a record with 80,000 chambers is checked in linear time.
+fn check_unique<'a>(names: impl Iterator<Item = &'a str>, prefix: &str) -> Result<()> {
+    let mut seen: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    for (k, name) in names.enumerate() {
+        if let Some(first) = seen.insert(name, k) {
+            return Err(AnalysisError::DuplicateColumn {
+                column: format!("{prefix}{name}"),
+                first: first + 1,
+                second: k + 1,
+            });
+        }
     }
-    seen.push(name);
     Ok(())
+}
+
+/// An electric power: finite and not negative (a supply does not give energy back).
+fn check_power(column: &str, w: &[f64], n: usize) -> Result<()> {
+    check_len(column, w.len(), n)?;
+    check_finite(column, w)?;
+    match w.iter().position(|&v| v < 0.0) {
+        Some(i) => Err(AnalysisError::Negative {
+            column: column.to_string(),
+            row: RowRef::Sample(i),
+            value: w[i],
+            unit: "W",
+            allowed: "an electric power >= 0 W",
+        }),
+        None => Ok(()),
+    }
 }
 
 fn check_len(column: &str, len: usize, expected: usize) -> Result<()> {
@@ -262,6 +295,7 @@ impl Record {
             valves: Vec::new(),
             pump_on: None,
             pump_power_w: None,
+            valve_power_w: None,
             cycle_starts_s: None,
             gap_rule: GapRule::default(),
         }
@@ -309,6 +343,11 @@ impl Record {
     /// Measured pump electric power, W, if recorded.
     pub fn pump_power_w(&self) -> Option<&[f64]> {
         self.pump_power_w.as_deref()
+    }
+
+    /// Electric power of all valves together, W, if recorded (held between samples).
+    pub fn valve_power_w(&self) -> Option<&[f64]> {
+        self.valve_power_w.as_deref()
     }
 
     /// Explicit cycle start times, s, if given.

@@ -46,6 +46,11 @@ pub(crate) fn integrate_held(t: &[f64], h: &[bool], a: f64, b: f64) -> f64 {
     sum_over_segments(t, a, b, |i, lo, hi| if h[i] { hi - lo } else { 0.0 })
 }
 
+/// ∫_a^b y dt for `y` held from its sample to the next (a quantity that follows held commands).
+pub(crate) fn integrate_held_f64(t: &[f64], y: &[f64], a: f64, b: f64) -> f64 {
+    sum_over_segments(t, a, b, |i, lo, hi| y[i] * (hi - lo))
+}
+
 /// ∫_a^b h·y dt for a held boolean gate `h` times a linear signal `y`.
 pub(crate) fn integrate_held_times_linear(t: &[f64], h: &[bool], y: &[f64], a: f64, b: f64) -> f64 {
     sum_over_segments(t, a, b, |i, lo, hi| {

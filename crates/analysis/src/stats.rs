@@ -8,6 +8,7 @@ use serde::Serialize;
 use crate::air::{J_PER_MWH, P_ATM_PA};
 use crate::error::{AnalysisError, Result, RowRef};
 use crate::indicators::Indicators;
+use crate::log_csv::{DEFAULT_MAX_LOG_BYTES, LogInput, open_log_file};
 
 /// The per-run numbers the statistics need.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -95,6 +96,7 @@ pub fn repeat_stats(runs: &[RunResult], group: &str) -> Result<RepeatStats> {
         return Err(AnalysisError::TooFewRuns {
             group: group.to_string(),
             n: runs.len(),
+            lines: Vec::new(),
         });
     }
     for (i, r) in runs.iter().enumerate() {
@@ -174,27 +176,64 @@ pub enum GroupBy {
 
 const VALUE_COLUMNS: [&str; 4] = ["frequency_hz", "tank_pressure_kpa", "valve_power_w", "pump_power_w"];
 
-/// Read a results table from a CSV file; see [`read_results_csv`].
+/// Read a results table from a CSV file (a regular file of at most [`DEFAULT_MAX_LOG_BYTES`]);
+/// see [`read_results_csv`].
 pub fn read_results_csv_path(path: impl AsRef<Path>, group_by: &GroupBy) -> Result<Vec<GroupStats>> {
-    let path = path.as_ref();
-    let file =
-        std::fs::File::open(path).map_err(|e| AnalysisError::Csv(format!("cannot open '{}': {e}", path.display())))?;
-    read_results_csv(file, group_by)
+    let input = open_log_file(path.as_ref(), DEFAULT_MAX_LOG_BYTES)?;
+    read_results_csv(input, group_by)
+}
+
+/// Which rule a value column of a results table obeys.
+fn check_value(column: &str, value: f64, row: RowRef) -> Result<()> {
+    let nonnegative = |unit, allowed| {
+        if value < 0.0 {
+            Err(AnalysisError::Negative {
+                column: column.to_string(),
+                row,
+                value,
+                unit,
+                allowed,
+            })
+        } else {
+            Ok(())
+        }
+    };
+    match column {
+        "frequency_hz" => nonnegative("Hz", "a frequency >= 0 Hz"),
+        "tank_pressure_kpa" if value * 1e3 + P_ATM_PA <= 0.0 => Err(AnalysisError::PressureNotPositive {
+            column: column.to_string(),
+            row,
+            value: value * 1e3 + P_ATM_PA,
+        }),
+        "valve_power_w" | "pump_power_w" => nonnegative("W", "an electric power >= 0 W"),
+        _ => Ok(()),
+    }
 }
 
 /// Read a table of per-run results and compute [`RepeatStats`] per group.
 ///
 /// Columns: `frequency_hz`, `tank_pressure_kpa` (gauge kPa), `valve_power_w` (P_valves, all
 /// valves), `pump_power_w`, one row per run, plus optional grouping columns. Groups keep the
-/// order of their first row. Errors: a missing value column or group column, an unreadable
-/// cell (with its line), a group with fewer than 2 runs.
+/// order of their first row. Errors: a missing value column or group column, a column given
+/// twice (with both positions), an unreadable, negative or non-finite value (with its line), a
+/// group with fewer than 2 runs (with the lines of its rows), a last line without a line end.
 pub fn read_results_csv<R: io::Read>(reader: R, group_by: &GroupBy) -> Result<Vec<GroupStats>> {
     let mut csv = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
-        .from_reader(reader);
+        .from_reader(LogInput::new(reader, DEFAULT_MAX_LOG_BYTES));
     let headers = csv.headers()?.clone();
-    let find = |name: &str| headers.iter().position(|h| h == name);
+    let mut position_of: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    for (j, h) in headers.iter().enumerate() {
+        if let Some(first) = position_of.insert(h, j) {
+            return Err(AnalysisError::DuplicateColumn {
+                column: h.to_string(),
+                first: first + 1,
+                second: j + 1,
+            });
+        }
+    }
+    let find = |name: &str| position_of.get(name).copied();
     let mut value_idx = [0usize; 4];
     for (k, name) in VALUE_COLUMNS.iter().enumerate() {
         value_idx[k] = find(name).ok_or_else(|| AnalysisError::MissingColumn {
@@ -214,7 +253,7 @@ pub fn read_results_csv<R: io::Read>(reader: R, group_by: &GroupBy) -> Result<Ve
             })
             .collect::<Result<_>>()?,
     };
-    let mut groups: Vec<(GroupKey, Vec<RunResult>)> = Vec::new();
+    let mut groups: Vec<(GroupKey, Vec<RunResult>, Vec<usize>)> = Vec::new();
     for row in csv.records() {
         let row = row?;
         let line = row.position().map_or(0, |p| p.line() as usize);
@@ -234,6 +273,7 @@ pub fn read_results_csv<R: io::Read>(reader: R, group_by: &GroupBy) -> Result<Ve
                     value: parsed,
                 });
             }
+            check_value(VALUE_COLUMNS[k], parsed, RowRef::Line(line))?;
             v[k] = parsed;
         }
         let run = RunResult {
@@ -246,20 +286,25 @@ pub fn read_results_csv<R: io::Read>(reader: R, group_by: &GroupBy) -> Result<Ve
             .iter()
             .map(|&j| (headers[j].to_string(), row.get(j).unwrap_or("").to_string()))
             .collect();
-        match groups.iter_mut().find(|(k, _)| *k == key) {
-            Some((_, runs)) => runs.push(run),
-            None => groups.push((key, vec![run])),
+        match groups.iter_mut().find(|(k, _, _)| *k == key) {
+            Some((_, runs, lines)) => {
+                runs.push(run);
+                lines.push(line);
+            }
+            None => groups.push((key, vec![run], vec![line])),
         }
     }
+    csv.get_ref().check_complete()?;
     if groups.is_empty() {
         return Err(AnalysisError::TooFewRuns {
             group: "all rows".to_string(),
             n: 0,
+            lines: Vec::new(),
         });
     }
     groups
         .into_iter()
-        .map(|(key, runs)| {
+        .map(|(key, runs, lines)| {
             let name = if key.is_empty() {
                 "all rows".to_string()
             } else {
@@ -268,10 +313,11 @@ pub fn read_results_csv<R: io::Read>(reader: R, group_by: &GroupBy) -> Result<Ve
                     .collect::<Vec<_>>()
                     .join(", ")
             };
-            Ok(GroupStats {
-                stats: repeat_stats(&runs, &name)?,
-                key,
-            })
+            let stats = repeat_stats(&runs, &name).map_err(|e| match e {
+                AnalysisError::TooFewRuns { group, n, .. } => AnalysisError::TooFewRuns { group, n, lines },
+                other => other,
+            })?;
+            Ok(GroupStats { stats, key })
         })
         .collect()
 }

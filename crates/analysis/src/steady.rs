@@ -80,6 +80,17 @@ impl SteadyConfig {
     }
 }
 
+/// The window to average over for cycle starts `starts_s`: `base_s` (the paper's 20 s), widened
+/// to the last four cycles (+2 %, so that round-off keeps all four inside) for an actuator too
+/// slow for a few cycles in `base_s`, so that its steady state can be judged at all. `run` and
+/// `analyze` both choose their window here, so a trace analysed gives the run's indicators.
+pub fn widened_window_s(base_s: f64, starts_s: &[f64]) -> f64 {
+    match starts_s.len() {
+        n if n >= 5 => base_s.max((starts_s[n - 1] - starts_s[n - 5]) * 1.02),
+        _ => base_s,
+    }
+}
+
 /// One complete cycle of a record.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CycleSummary {

@@ -1,7 +1,7 @@
 //! Repeat statistics (Supplementary Note 13) on hand-computed examples.
 
 use airloop_analysis::{
-    AnalysisError, GroupBy, P_ATM_PA, RunResult, energy_per_cycle_std, read_results_csv, repeat_stats,
+    AnalysisError, GroupBy, P_ATM_PA, RowRef, RunResult, energy_per_cycle_std, read_results_csv, repeat_stats,
 };
 use approx::assert_relative_eq;
 
@@ -96,7 +96,8 @@ fn a_single_run_cannot_give_a_sample_deviation() {
         e,
         AnalysisError::TooFewRuns {
             group: "DIDO 75 kPa".into(),
-            n: 1
+            n: 1,
+            lines: vec![]
         }
     );
 }
@@ -134,12 +135,55 @@ fn results_table_is_grouped_by_the_chosen_columns() {
 
 #[test]
 fn grouping_by_every_other_column_splits_runs_and_then_fails_on_n_equal_one() {
-    // with the `run` column in the key every group has one run
+    // with the `run` column in the key every group has one run; the first is on line 2
     let e = read_results_csv(TABLE.as_bytes(), &GroupBy::AllOtherColumns).unwrap_err();
     assert!(
-        matches!(e, AnalysisError::TooFewRuns { n: 1, ref group } if group.contains("run=1")),
+        matches!(e, AnalysisError::TooFewRuns { n: 1, ref group, ref lines } if group.contains("run=1") && lines == &[2]),
         "{e}"
     );
+    assert!(e.to_string().contains("(line 2)"), "{e}");
+}
+
+#[test]
+fn a_results_table_with_a_column_twice_names_it_and_both_positions() {
+    // S7: the second frequency_hz column used to be ignored silently
+    let table =
+        "frequency_hz,tank_pressure_kpa,valve_power_w,pump_power_w,frequency_hz\n1,120,1,3,999\n1,120,1,3,999\n";
+    let e = read_results_csv(table.as_bytes(), &GroupBy::AllOtherColumns).unwrap_err();
+    assert_eq!(
+        e,
+        AnalysisError::DuplicateColumn {
+            column: "frequency_hz".into(),
+            first: 1,
+            second: 5
+        }
+    );
+}
+
+#[test]
+fn negative_powers_and_frequencies_in_a_results_table_are_refused_with_their_line() {
+    for (column, table) in [
+        (
+            "pump_power_w",
+            "frequency_hz,tank_pressure_kpa,valve_power_w,pump_power_w\n1,120,1,3\n1,120,1,-1000\n",
+        ),
+        (
+            "valve_power_w",
+            "frequency_hz,tank_pressure_kpa,valve_power_w,pump_power_w\n1,120,-1,3\n1,120,1,3\n",
+        ),
+        (
+            "frequency_hz",
+            "frequency_hz,tank_pressure_kpa,valve_power_w,pump_power_w\n-1e300,120,1,3\n1,120,1,3\n",
+        ),
+    ] {
+        let e = read_results_csv(table.as_bytes(), &GroupBy::AllOtherColumns).unwrap_err();
+        assert!(
+            matches!(e, AnalysisError::Negative { column: ref c, row: RowRef::Line(2 | 3), .. } if c == column),
+            "{column}: {e}"
+        );
+        // U4: -1e300 is printed short, never as 301 digits
+        assert!(e.to_string().len() < 200, "{e}");
+    }
 }
 
 #[test]

@@ -234,3 +234,121 @@ fn csv_without_tank_pressure_is_a_missing_column() {
     let e = read_log_csv("t_s,p_c1_kpa\n0,1\n".as_bytes(), &LogCsvOptions::default()).unwrap_err();
     assert!(matches!(e, AnalysisError::MissingColumn { ref column, .. } if column == "p_tank_kpa"));
 }
+
+#[test]
+fn csv_two_columns_for_one_quantity_name_both_positions() {
+    // S7: the same name twice, and one quantity under two units
+    for (header, second, first, column) in [
+        ("t_s,p_tank_kpa,pump_power_w,pump_power_w\n", 4, 3, "pump_power_w"),
+        (
+            "t_s,p_tank_kpa,p_c1_kpa,p_c1_bar\n",
+            4,
+            3,
+            "p_c1_bar' (the same quantity as 'p_c1_kpa')",
+        ),
+    ] {
+        let e = read_log_csv(format!("{header}0,1,1,1\n").as_bytes(), &LogCsvOptions::default()).unwrap_err();
+        assert_eq!(
+            e,
+            AnalysisError::DuplicateColumn {
+                column: column.into(),
+                first,
+                second
+            },
+            "{header}"
+        );
+        assert!(e.to_string().contains(&format!("columns {first} and {second}")), "{e}");
+    }
+}
+
+#[test]
+fn csv_negative_pump_power_is_refused_at_its_line_in_short_form() {
+    // S7: −1e300 W used to give P = −4.98e295 W, printed with 296 digits
+    let mut rows = csv_rows(20);
+    rows[5] = "0.05,120,5,0,1,-1e300,21".into(); // line 7
+    let e = read(&rows).unwrap_err();
+    assert!(
+        matches!(e, AnalysisError::Negative { ref column, row: RowRef::Line(7), .. } if column == "pump_power_w"),
+        "{e}"
+    );
+    assert!(e.to_string().contains("-1e300 W"), "{e}");
+}
+
+#[test]
+fn csv_cut_inside_its_last_cell_is_refused_naming_the_line() {
+    // I1b: `8.` of a cell `8.2004` cut by a full disk parses as a number; only the missing line
+    // end tells the cut
+    let rows = csv_rows(20);
+    let mut text = format!("{HEADER}{}\n", rows.join("\n"));
+    text.truncate(text.len() - 3); // "…,10.5,21\n" → "…,10.5,"
+    text.push('2'); // a well-formed but cut last cell
+    let e = read_log_csv(text.as_bytes(), &LogCsvOptions::default()).unwrap_err();
+    assert_eq!(e, AnalysisError::TruncatedLastLine { line: 21 });
+    // the same file with its line end is fine
+    text.push('\n');
+    read_log_csv(text.as_bytes(), &LogCsvOptions::default()).unwrap();
+}
+
+#[test]
+fn csv_input_beyond_the_size_limit_is_refused_not_read_without_bound() {
+    // D5: /dev/zero used to be read until memory ran out
+    let options = LogCsvOptions {
+        max_bytes: 10_000,
+        ..LogCsvOptions::default()
+    };
+    let e = read_log_csv(std::io::repeat(b'0'), &options).unwrap_err();
+    assert_eq!(e, AnalysisError::TooLarge { limit_bytes: 10_000 });
+    let rows = csv_rows(20);
+    let text = format!("{HEADER}{}\n", rows.join("\n"));
+    let exact = LogCsvOptions {
+        max_bytes: text.len() as u64,
+        ..LogCsvOptions::default()
+    };
+    read_log_csv(text.as_bytes(), &exact).unwrap();
+    let e = airloop_analysis::read_log_csv_path("/dev/zero", &LogCsvOptions::default()).unwrap_err();
+    assert!(matches!(e, AnalysisError::NotAFile { .. }), "{e}");
+}
+
+#[test]
+fn a_wide_header_is_read_in_linear_time() {
+    // H4: 80,000 columns took 19.7 s (quadratic duplicate checks); linear, it is ~0.1 s. The
+    // bound is loose for a loaded machine or a debug build, and still 5x below the old time.
+    let n = 80_000;
+    let mut text = String::from("t_s,p_tank_kpa");
+    for i in 0..n {
+        text += &format!(",p_c{i}_kpa");
+    }
+    for t in ["0", "0.001"] {
+        text += &format!("\n{t},0{}", ",0".repeat(n));
+    }
+    text.push('\n');
+    let start = std::time::Instant::now();
+    let log = read_log_csv(text.as_bytes(), &LogCsvOptions::default()).unwrap();
+    assert_eq!(log.record.chamber_names().count(), n);
+    let s = start.elapsed().as_secs_f64();
+    assert!(s < 4.0, "{n} columns took {s} s");
+}
+
+#[test]
+fn a_measured_valve_power_column_replaces_n_times_p_valve() {
+    // 1 Hz, inlet on 40 % of the time; the valve draws 3 W (not the configured 1.5 W)
+    let mut csv = String::from("t_s,p_tank_kpa,valve_in1,pump_power_w,valves_power_w\n");
+    for i in 0..=3000 {
+        let on = (i % 100) < 40;
+        csv += &format!(
+            "{},120,{},10,{}\n",
+            i as f64 * 0.01,
+            on as u8,
+            if on { 3.0 } else { 0.0 }
+        );
+    }
+    let log = read_log_csv(csv.as_bytes(), &LogCsvOptions::default()).unwrap();
+    let ind = analyze(&log.record, &IndicatorConfig::new(1.5), PumpPower::Measured).unwrap();
+    let ind = ind.indicators();
+    assert!((ind.valve_power_w - 0.4 * 3.0).abs() < 1e-9, "{}", ind.valve_power_w);
+    assert!((ind.power_per_valve_w - 3.0).abs() < 1e-9);
+    let mut per_valve = IndicatorConfig::new(1.5);
+    per_valve.valve_power = airloop_analysis::ValvePower::PerValve;
+    let ind = analyze(&log.record, &per_valve, PumpPower::Measured).unwrap();
+    assert!((ind.indicators().valve_power_w - 0.4 * 1.5).abs() < 1e-9);
+}
