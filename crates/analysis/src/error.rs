@@ -82,6 +82,18 @@ pub enum AnalysisError {
     /// Too few samples to form even one interval.
     #[error("the record has {found} sample(s); at least {needed} are needed to form one time step")]
     TooFewSamples { found: usize, needed: usize },
+    /// A run too short to record the two samples the indicators need at the least.
+    #[error(
+        "the duration {} s is shorter than the indicators need: at least {} s (two samples at the {} Hz recording rate), and for steady-state numbers several cycles in the trailing window (20 s by default)",
+        Num(*duration_s),
+        Num(*min_duration_s),
+        Num(*record_hz)
+    )]
+    DurationTooShort {
+        duration_s: f64,
+        min_duration_s: f64,
+        record_hz: f64,
+    },
     /// A value that cannot be negative (a power, a frequency) is.
     #[error("column '{column}', {row}: {} {unit} is negative; allowed: {allowed}", Num(*value))]
     Negative {

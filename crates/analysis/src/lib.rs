@@ -44,6 +44,7 @@
 //! | `p_<chamber>_<unit>` | chamber pressure (any name but `tank`) | as above |
 //! | `valve_<name>` | valve command, `0`/`1` (1 = energized) | – |
 //! | `pump` | pump running, `0`/`1` | – |
+//! | `cycle_start` | `1` at the samples where a cycle starts (a simulator's controller cycles; used instead of the inlet valve's edges) | – |
 //! | `pump_power_w` | measured pump electric power (≥ 0) | `w` |
 //! | `valves_power_w` | electric power of all valves together (≥ 0), held like the commands; when present P_valves is its average instead of N·P_valve ([`ValvePower`]) | `w` |
 //!
@@ -108,14 +109,17 @@ pub use air::{Air, J_PER_MWH, P_ATM_PA, R_S_AIR, T_AIR_K};
 pub use energy::{EnergyAccount, PassageExergy, PassageFlow, PassageRole, energy_account};
 pub use error::{AnalysisError, Result, RowRef};
 pub use indicators::{Assessment, IndicatorConfig, Indicators, PumpPower, ValvePower, analyze, indicators_over};
-pub use log_csv::{DEFAULT_MAX_LOG_BYTES, LogCsvOptions, LogInput, MeasuredLog, read_log_csv, read_log_csv_path};
+pub use log_csv::{
+    DEFAULT_MAX_LOG_BYTES, LogCsvOptions, LogInput, MeasuredLog, log_from_columns, open_log_file, read_log_csv,
+    read_log_csv_path,
+};
 pub use num::{Num, eng};
-pub use record::{CycleSource, GapRule, Record, RecordBuilder};
+pub use record::{CycleSource, GapRule, Record, RecordBuilder, mark_first_samples};
 pub use stats::{
     GroupBy, GroupStats, MeanStd, RepeatStats, RunResult, energy_per_cycle_std, read_results_csv,
     read_results_csv_path, repeat_stats,
 };
 pub use steady::{
     CycleSummary, CycleWindow, SteadyConfig, SteadyCriterion, SteadyVerdict, TransientReason, assess_steady,
-    cycle_summaries, widened_window_s,
+    cycle_summaries, default_window_s, widened_window_s,
 };

@@ -153,6 +153,7 @@ enum Target {
     Pump,
     PumpPower,
     ValvePower,
+    CycleStart,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -236,6 +237,9 @@ fn classify(header: &str, atmosphere_pa: f64) -> Result<Option<Column>> {
     if h == "pump" {
         return column(Target::Pump, 1.0, 0.0);
     }
+    if h == "cycle_start" {
+        return column(Target::CycleStart, 1.0, 0.0);
+    }
     for (prefix, target) in [("pump_power", Target::PumpPower), ("valves_power", Target::ValvePower)] {
         if h == prefix || h.strip_prefix(prefix).is_some_and(|r| r.starts_with('_')) {
             let unit = h.strip_prefix(prefix).and_then(|r| r.strip_prefix('_')).unwrap_or("");
@@ -262,13 +266,7 @@ pub fn read_log_csv_path(path: impl AsRef<Path>, options: &LogCsvOptions) -> Res
 /// `options.max_bytes` of input, a last line without a line end (a file cut while written).
 /// Work is linear in the size of the input (80,000 columns are read in well under a second).
 pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<MeasuredLog> {
-    if !(options.atmosphere_pa.is_finite() && options.atmosphere_pa > 0.0) {
-        return Err(AnalysisError::InvalidParameter {
-            name: "atmosphere_pa",
-            value: options.atmosphere_pa,
-            allowed: "a finite pressure > 0 Pa",
-        });
-    }
+    check_options(options)?;
     let mut csv = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
@@ -284,47 +282,8 @@ pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<M
         Ok(h) => h.clone(),
         Err(e) => return Err(bounded(&csv, e)),
     };
-    let mut columns: Vec<Option<Column>> = Vec::with_capacity(headers.len());
-    let mut ignored_columns = Vec::new();
-    // Hashed, so that a header of n columns is checked in O(n), not O(n²).
-    let mut position_of: HashMap<Target, usize> = HashMap::new();
-    for (j, header) in headers.iter().enumerate() {
-        let c = classify(header, options.atmosphere_pa)?;
-        if let Some(c) = &c {
-            if let Some(first) = position_of.insert(c.target.clone(), j) {
-                let column = if headers[first] == *header {
-                    header.to_string()
-                } else {
-                    format!("{header}' (the same quantity as '{}')", &headers[first])
-                };
-                return Err(AnalysisError::DuplicateColumn {
-                    column,
-                    first: first + 1,
-                    second: j + 1,
-                });
-            }
-        } else {
-            ignored_columns.push(header.to_string());
-        }
-        columns.push(c);
-    }
-    for (target, name, why) in [
-        (Target::Time, "t_s", "the time column (t_s or t_ms) is required"),
-        (
-            Target::Tank,
-            "p_tank_kpa",
-            "the tank pressure column p_tank_<unit> is required",
-        ),
-    ] {
-        if !position_of.contains_key(&target) {
-            return Err(AnalysisError::MissingColumn {
-                column: name.to_string(),
-                why: why.to_string(),
-            });
-        }
-    }
-
-    let mut values: Vec<Vec<f64>> = vec![Vec::new(); columns.len()];
+    let layout = Layout::of(headers.iter(), options)?;
+    let mut values: Vec<Vec<f64>> = vec![Vec::new(); layout.columns.len()];
     let mut line_of_sample = Vec::new();
     let mut records = csv.records();
     // `while let`, not `for`: the loop needs the reader back to tell a bound from a CSV error.
@@ -333,35 +292,143 @@ pub fn read_log_csv<R: io::Read>(reader: R, options: &LogCsvOptions) -> Result<M
         let row = row.map_err(|e| bounded(records.reader(), e))?;
         let line = row.position().map_or(0, |p| p.line() as usize);
         line_of_sample.push(line);
-        for (j, column) in columns.iter().enumerate() {
+        for (j, column) in layout.columns.iter().enumerate() {
             let Some(column) = column else { continue };
             let text = row.get(j).unwrap_or("");
             values[j].push(parse_cell(column, text, line)?);
         }
     }
-
     drop(records);
     csv.get_ref().check_complete()?;
-    let take = |target: &Target| -> Option<Vec<f64>> { position_of.get(target).map(|&j| values[j].clone()) };
-    let t_s = take(&Target::Time).unwrap_or_default();
-    let p_tank = take(&Target::Tank).unwrap_or_default();
-    let mut builder = Record::builder(t_s, p_tank).gap_rule(options.gap_rule);
-    for (j, column) in columns.iter().enumerate() {
+    layout
+        .build(values, options)
+        .map_err(|e| e.sample_to_line(&line_of_sample))
+}
+
+/// Build a measured log from named columns of numbers, as a columnar file (Parquet) holds them:
+/// the same names, units and checks as [`read_log_csv`] (switches are 0/1, `true` = 1), with
+/// errors naming the column and the sample (counted from 0).
+pub fn log_from_columns(names: &[String], columns: Vec<Vec<f64>>, options: &LogCsvOptions) -> Result<MeasuredLog> {
+    check_options(options)?;
+    let layout = Layout::of(names.iter().map(String::as_str), options)?;
+    let mut values: Vec<Vec<f64>> = vec![Vec::new(); layout.columns.len()];
+    for ((j, column), raw) in layout.columns.iter().enumerate().zip(columns) {
         let Some(column) = column else { continue };
-        builder = match &column.target {
-            Target::Chamber(name) => builder.chamber(name.clone(), values[j].clone()),
-            Target::Valve(name) => builder.valve(name.clone(), to_bool(&values[j])),
-            Target::Pump => builder.pump_on(to_bool(&values[j])),
-            Target::PumpPower => builder.pump_power_w(values[j].clone()),
-            Target::ValvePower => builder.valve_power_w(values[j].clone()),
-            Target::Time | Target::Tank => builder,
-        };
+        values[j] = raw
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| check_cell(column, v, &v.to_string(), RowRef::Sample(i)))
+            .collect::<Result<_>>()?;
     }
-    let record = builder.build().map_err(|e| e.sample_to_line(&line_of_sample))?;
-    Ok(MeasuredLog {
-        record,
-        ignored_columns,
-    })
+    layout.build(values, options)
+}
+
+fn check_options(options: &LogCsvOptions) -> Result<()> {
+    if !(options.atmosphere_pa.is_finite() && options.atmosphere_pa > 0.0) {
+        return Err(AnalysisError::InvalidParameter {
+            name: "atmosphere_pa",
+            value: options.atmosphere_pa,
+            allowed: "a finite pressure > 0 Pa",
+        });
+    }
+    Ok(())
+}
+
+/// What each column of a header is, checked: one column per quantity, time and tank present.
+struct Layout {
+    columns: Vec<Option<Column>>,
+    /// Hashed, so that a header of n columns is checked in O(n), not O(n²) (H4).
+    position_of: HashMap<Target, usize>,
+    ignored_columns: Vec<String>,
+}
+
+impl Layout {
+    fn of<'a>(headers: impl Iterator<Item = &'a str>, options: &LogCsvOptions) -> Result<Layout> {
+        let mut columns: Vec<Option<Column>> = Vec::new();
+        let mut ignored_columns = Vec::new();
+        let mut position_of: HashMap<Target, usize> = HashMap::new();
+        let mut names: Vec<&str> = Vec::new();
+        for (j, header) in headers.enumerate() {
+            names.push(header);
+            let c = classify(header, options.atmosphere_pa)?;
+            if let Some(c) = &c {
+                if let Some(first) = position_of.insert(c.target.clone(), j) {
+                    let column = if names[first] == header {
+                        header.to_string()
+                    } else {
+                        format!("{header}' (the same quantity as '{}')", names[first])
+                    };
+                    return Err(AnalysisError::DuplicateColumn {
+                        column,
+                        first: first + 1,
+                        second: j + 1,
+                    });
+                }
+            } else {
+                ignored_columns.push(header.to_string());
+            }
+            columns.push(c);
+        }
+        for (target, name, why) in [
+            (Target::Time, "t_s", "the time column (t_s or t_ms) is required"),
+            (
+                Target::Tank,
+                "p_tank_kpa",
+                "the tank pressure column p_tank_<unit> is required",
+            ),
+        ] {
+            if !position_of.contains_key(&target) {
+                return Err(AnalysisError::MissingColumn {
+                    column: name.to_string(),
+                    why: why.to_string(),
+                });
+            }
+        }
+        Ok(Layout {
+            columns,
+            position_of,
+            ignored_columns,
+        })
+    }
+
+    /// The record of the SI values of each column (errors count samples from 0).
+    fn build(self, mut values: Vec<Vec<f64>>, options: &LogCsvOptions) -> Result<MeasuredLog> {
+        let mut take = |target: &Target| -> Vec<f64> {
+            self.position_of
+                .get(target)
+                .map(|&j| std::mem::take(&mut values[j]))
+                .unwrap_or_default()
+        };
+        let t_s = take(&Target::Time);
+        let p_tank = take(&Target::Tank);
+        let t_of_marks = t_s.clone();
+        let mut builder = Record::builder(t_s, p_tank).gap_rule(options.gap_rule);
+        for (j, column) in self.columns.iter().enumerate() {
+            let Some(column) = column else { continue };
+            let v = std::mem::take(&mut values[j]);
+            builder = match &column.target {
+                Target::Chamber(name) => builder.chamber(name.clone(), v),
+                Target::Valve(name) => builder.valve(name.clone(), to_bool(&v)),
+                Target::Pump => builder.pump_on(to_bool(&v)),
+                Target::PumpPower => builder.pump_power_w(v),
+                Target::ValvePower => builder.valve_power_w(v),
+                Target::CycleStart => {
+                    let starts = t_of_marks
+                        .iter()
+                        .zip(&v)
+                        .filter(|(_, m)| **m != 0.0)
+                        .map(|(t, _)| *t)
+                        .collect();
+                    builder.cycle_starts_s(starts)
+                }
+                Target::Time | Target::Tank => builder,
+            };
+        }
+        Ok(MeasuredLog {
+            record: builder.build()?,
+            ignored_columns: self.ignored_columns,
+        })
+    }
 }
 
 fn to_bool(v: &[f64]) -> Vec<bool> {
@@ -370,14 +437,17 @@ fn to_bool(v: &[f64]) -> Vec<bool> {
 
 fn parse_cell(column: &Column, text: &str, line: usize) -> Result<f64> {
     let row = RowRef::Line(line);
-    let is_switch = matches!(column.target, Target::Valve(_) | Target::Pump);
-    let expected = if is_switch { "0 or 1" } else { "a number" };
     let value: f64 = text.parse().map_err(|_| AnalysisError::Parse {
         column: column.header.clone(),
         row,
         text: text.to_string(),
-        expected,
+        expected: column.expected(),
     })?;
+    check_cell(column, value, text, row)
+}
+
+/// A cell's value in SI: finite, and 0 or 1 for a switch.
+fn check_cell(column: &Column, value: f64, text: &str, row: RowRef) -> Result<f64> {
     if !value.is_finite() {
         return Err(AnalysisError::NotFinite {
             column: column.header.clone(),
@@ -385,15 +455,25 @@ fn parse_cell(column: &Column, text: &str, line: usize) -> Result<f64> {
             value,
         });
     }
-    if is_switch && value != 0.0 && value != 1.0 {
+    if column.is_switch() && value != 0.0 && value != 1.0 {
         return Err(AnalysisError::Parse {
             column: column.header.clone(),
             row,
             text: text.to_string(),
-            expected,
+            expected: column.expected(),
         });
     }
     Ok(column.scale * value + column.offset)
+}
+
+impl Column {
+    fn is_switch(&self) -> bool {
+        matches!(self.target, Target::Valve(_) | Target::Pump | Target::CycleStart)
+    }
+
+    fn expected(&self) -> &'static str {
+        if self.is_switch() { "0 or 1" } else { "a number" }
+    }
 }
 
 #[cfg(test)]

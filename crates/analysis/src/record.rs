@@ -426,6 +426,22 @@ impl Record {
     }
 }
 
+/// For each event time, the first sample at or after it (to round-off) marked `true`: how a
+/// simulator's cycle starts become a `cycle_start` column, and the sample times the record and
+/// the written trace then share exactly. Events outside the samples are left out.
+pub fn mark_first_samples(t_s: &[f64], events_s: &[f64]) -> Vec<bool> {
+    let mut marks = vec![false; t_s.len()];
+    for &e in events_s {
+        // An event on a sample time may come out a few ulps after it.
+        let tol = 1e-9 * (1.0 + e.abs());
+        let i = t_s.partition_point(|&t| t < e - tol);
+        if i < t_s.len() && (i > 0 || e >= t_s[0] - tol) {
+            marks[i] = true;
+        }
+    }
+    marks
+}
+
 /// Inlet valves by naming convention: `inlet…`, `in_…`, or `in` followed by a digit.
 fn is_inlet_name(name: &str) -> bool {
     let lower = name.to_ascii_lowercase();

@@ -91,6 +91,19 @@ pub fn widened_window_s(base_s: f64, starts_s: &[f64]) -> f64 {
     }
 }
 
+/// The window of a record spanning `record_span_s` when none is given: `base_s`, halved to
+/// half the record for a record shorter than it (shorter runs still give numbers, over the
+/// whole cycles they hold), then [`widened_window_s`]. `airloop run` chooses its window the
+/// same way from its duration.
+pub fn default_window_s(base_s: f64, record_span_s: f64, starts_s: &[f64]) -> f64 {
+    let base = if record_span_s < base_s {
+        0.5 * record_span_s
+    } else {
+        base_s
+    };
+    widened_window_s(base, starts_s)
+}
+
 /// One complete cycle of a record.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CycleSummary {

@@ -1,6 +1,7 @@
 //! `airloop`: the command line of the airloop toolkit. Argument parsing, printing and plots;
 //! the physics and the experiments live in the library crates (`airloop-lab` and below).
 
+mod atomic;
 mod cmd;
 mod figures;
 mod plot;
@@ -11,7 +12,7 @@ mod units;
 
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use cmd::{
     AnalyzeArgs, CalibrateArgs, CompareArgs, DesignArgs, FitArgs, RigArgs, RunArgs, ShowArgs, StatsArgs, SweepArgs,
@@ -71,8 +72,50 @@ enum Command {
     Calibrate(CalibrateArgs),
 }
 
+/// Value names of the options that take a quantity or a number. A value of theirs may start
+/// with a minus (`--p-high -5kPa`, `--valve-power -1W`): clap would otherwise take it for an
+/// option and answer "unexpected argument '-5'" (report U1), where the option's own parser
+/// gives a message that names the option, the value and what is allowed.
+const QUANTITY_VALUE_NAMES: [&str; 12] = [
+    "P",
+    "T",
+    "W",
+    "W/kPa",
+    "V",
+    "Q",
+    "C",
+    "B",
+    "M",
+    "SET",
+    "N",
+    "PARAM=VALUE",
+];
+
+/// `cmd` and its subcommands with hyphen values allowed for every quantity option.
+fn allow_negative_quantities(cmd: clap::Command) -> clap::Command {
+    let quantity = |a: &clap::Arg| {
+        !a.is_positional()
+            && a.get_value_names()
+                .is_some_and(|names| names.iter().any(|n| QUANTITY_VALUE_NAMES.contains(&n.as_str())))
+    };
+    let ids: Vec<clap::Id> = cmd
+        .get_arguments()
+        .filter(|a| quantity(a))
+        .map(|a| a.get_id().clone())
+        .collect();
+    let mut cmd = ids
+        .into_iter()
+        .fold(cmd, |c, id| c.mut_arg(id, |a| a.allow_hyphen_values(true)));
+    let subcommands: Vec<String> = cmd.get_subcommands().map(|s| s.get_name().to_string()).collect();
+    for name in subcommands {
+        cmd = cmd.mut_subcommand(name, allow_negative_quantities);
+    }
+    cmd
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let matches = allow_negative_quantities(Cli::command()).get_matches();
+    let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     let json = cli.json;
     let result = match cli.command {
         None => cmd::compare::run(&CompareArgs::default(), json),
@@ -103,7 +146,41 @@ mod tests {
 
     #[test]
     fn the_command_line_definition_is_consistent() {
-        use clap::CommandFactory;
         Cli::command().debug_assert();
+        allow_negative_quantities(Cli::command()).debug_assert();
+    }
+
+    #[test]
+    fn every_quantity_option_takes_a_negative_value() {
+        // U1: 13 options answered "unexpected argument '-5'" to a negative quantity
+        fn walk(cmd: &clap::Command, path: &str, found: &mut Vec<String>) {
+            for a in cmd.get_arguments() {
+                if a.is_allow_hyphen_values_set() {
+                    found.push(format!("{path} --{}", a.get_long().unwrap_or("?")));
+                }
+            }
+            for s in cmd.get_subcommands() {
+                walk(s, &format!("{path} {}", s.get_name()), found);
+            }
+        }
+        let mut found = Vec::new();
+        let mut cmd = allow_negative_quantities(Cli::command());
+        cmd.build();
+        walk(&cmd, "airloop", &mut found);
+        for expected in [
+            "airloop run --p-high",
+            "airloop run --p-low",
+            "airloop run --dp",
+            "airloop sweep --p-high",
+            "airloop analyze --valve-power",
+        ] {
+            assert!(found.iter().any(|f| f == expected), "{expected} not in {found:?}");
+        }
+        assert!(found.len() >= 13, "{found:?}");
+        let m = allow_negative_quantities(Cli::command())
+            .try_get_matches_from(["airloop", "run", "double_bellows", "--p-high", "-5kPa"])
+            .expect("a negative pressure is a value");
+        let cli = Cli::from_arg_matches(&m).unwrap();
+        assert!(matches!(cli.command, Some(Command::Run(ref a)) if a.p_high == Some(-5000.0)));
     }
 }

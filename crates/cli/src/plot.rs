@@ -85,7 +85,8 @@ fn register_font() {
     });
 }
 
-/// Draws `fig` into `path`, in the format its extension names.
+/// Draws `fig` into `path`, in the format its extension names, whole or not at all
+/// ([`crate::atomic::write_atomic`]: a full disk leaves no truncated plot behind).
 pub fn render(path: &Path, fig: &impl Figure) -> Result<(), String> {
     let format = Format::of(path)?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
@@ -93,18 +94,19 @@ pub fn render(path: &Path, fig: &impl Figure) -> Result<(), String> {
     }
     register_font();
     let fail = |e: String| format!("plot '{}': {e}", path.display());
-    match format {
+    crate::atomic::write_atomic(path, |tmp| match format {
         Format::Svg => {
-            let root = SVGBackend::new(path, fig.size()).into_drawing_area();
-            fig.draw(&root).map_err(fail)?;
-            root.present().map_err(|e| fail(e.to_string()))
+            let root = SVGBackend::new(tmp, fig.size()).into_drawing_area();
+            fig.draw(&root)?;
+            root.present().map_err(|e| e.to_string())
         }
         Format::Png => {
-            let root = crate::png::PngBackend::new(path, fig.size())?.into_drawing_area();
-            fig.draw(&root).map_err(fail)?;
-            root.present().map_err(|e| fail(e.to_string()))
+            let root = crate::png::PngBackend::new(tmp, fig.size())?.into_drawing_area();
+            fig.draw(&root)?;
+            root.present().map_err(|e| e.to_string())
         }
-    }
+    })
+    .map_err(fail)
 }
 
 fn err(e: impl std::fmt::Display) -> String {

@@ -1,11 +1,17 @@
 //! The `--trace` file of a run: CSV in the measured-log format of `airloop-analysis` (so that
 //! `airloop analyze` reads a simulated trace the same way as a bench log), or Parquet with the
-//! same columns for data tools (pandas, polars, DuckDB).
+//! same columns for data tools (pandas, polars, DuckDB); `analyze` reads both.
+//!
+//! The columns `analyze` reads (time, pressures, powers) are written with all the digits of
+//! their f64 (the shortest text that reads back to the same number), so that a trace analysed
+//! gives the run's indicators to round-off, not to the 0.1 Pa of a fixed format. The columns
+//! only for people and plots (Γ, volumes, angles, flows) keep four decimals.
 
 use std::fs::File;
 use std::path::Path;
 use std::sync::Arc;
 
+use airloop_analysis::{AnalysisError, LogCsvOptions, MeasuredLog, log_from_columns, open_log_file};
 use airloop_engine::Trace;
 use parquet::data_type::{BoolType, DoubleType};
 use parquet::file::properties::WriterProperties;
@@ -39,22 +45,30 @@ pub fn check_path(path: &Path) -> Result<(), String> {
 }
 
 enum Values {
+    /// Written with every digit (read back by `analyze`).
+    Exact(Vec<f64>),
+    /// Written with four decimals in CSV (for people and plots).
     F64(Vec<f64>),
     Bool(Vec<bool>),
+}
+
+/// True for a `.parquet` path (which `analyze` reads as a trace).
+pub fn is_parquet(path: &Path) -> bool {
+    matches!(format_of(path), Ok(Format::Parquet))
 }
 
 /// Columns: `t_s`, `p_<node>_kpa` (gauge), `valve_<name>` (command 0/1), `gamma_<name>`
 /// (open degree), `volume_<node>_ml`, `theta_<actuator>_deg` (bending angle),
 /// `flow_<passage>_g_s` (signed mass flow, positive from `from` to `to`), `pump` (0/1),
 /// `pump_power_w`, `valves_power_w` (all valves; not `valve_…`, which a log reader takes for a
-/// valve command). The log reader of `airloop analyze` ignores the volume, angle and flow
-/// columns.
-fn columns(trace: &Trace, p_atm_pa: f64) -> Vec<(String, Values)> {
-    let mut cols = vec![("t_s".to_string(), Values::F64(trace.t_s.clone()))];
+/// valve command), `cycle_start` (1 at the sample where a controller cycle starts). The log
+/// reader of `airloop analyze` ignores the volume, angle and flow columns.
+fn columns(trace: &Trace, p_atm_pa: f64, cycle_starts_s: &[f64]) -> Vec<(String, Values)> {
+    let mut cols = vec![("t_s".to_string(), Values::Exact(trace.t_s.clone()))];
     for (n, p) in trace.node_names.iter().zip(&trace.p_abs_pa) {
         cols.push((
             format!("p_{n}_kpa"),
-            Values::F64(p.iter().map(|p| (p - p_atm_pa) / 1e3).collect()),
+            Values::Exact(p.iter().map(|p| (p - p_atm_pa) / 1e3).collect()),
         ));
     }
     for (n, c) in trace.valve_names.iter().zip(&trace.command) {
@@ -85,26 +99,82 @@ fn columns(trace: &Trace, p_atm_pa: f64) -> Vec<(String, Values)> {
         cols.push(("pump".into(), Values::Bool(trace.pump_on.clone())));
     }
     if !trace.pump_power_w.is_empty() {
-        cols.push(("pump_power_w".into(), Values::F64(trace.pump_power_w.clone())));
+        cols.push(("pump_power_w".into(), Values::Exact(trace.pump_power_w.clone())));
     }
     if !trace.valve_power_w.is_empty() {
-        cols.push(("valves_power_w".into(), Values::F64(trace.valve_power_w.clone())));
+        cols.push(("valves_power_w".into(), Values::Exact(trace.valve_power_w.clone())));
     }
+    // The run's own cycle boundaries, so that `analyze` need not guess them from a valve.
+    cols.push((
+        "cycle_start".into(),
+        Values::Bool(airloop_analysis::mark_first_samples(&trace.t_s, cycle_starts_s)),
+    ));
     cols
 }
 
-/// Writes the trace as CSV or Parquet, by the file's extension.
-pub fn write(path: &Path, trace: &Trace, p_atm_pa: f64) -> Result<(), String> {
+/// Writes the trace as CSV or Parquet, by the file's extension, whole or not at all
+/// ([`crate::atomic::write_atomic`]). `cycle_starts_s`: the run's cycle boundaries
+/// (`Outcome::cycle_ends_s`).
+pub fn write(path: &Path, trace: &Trace, p_atm_pa: f64, cycle_starts_s: &[f64]) -> Result<(), String> {
     let format = format_of(path)?;
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create folder '{}': {e}", dir.display()))?;
     }
-    let cols = columns(trace, p_atm_pa);
-    let result = match format {
-        Format::Csv => write_csv(path, &cols, trace.len()).map_err(|e| e.to_string()),
-        Format::Parquet => write_parquet(path, &cols).map_err(|e| e.to_string()),
-    };
-    result.map_err(|e| format!("trace file '{}': {e}", path.display()))
+    let cols = columns(trace, p_atm_pa, cycle_starts_s);
+    crate::atomic::write_atomic(path, |tmp| match format {
+        Format::Csv => write_csv(tmp, &cols, trace.len()).map_err(|e| e.to_string()),
+        Format::Parquet => write_parquet(tmp, &cols).map_err(|e| e.to_string()),
+    })
+    .map_err(|e| format!("trace file '{}': {e}", path.display()))
+}
+
+/// Reads a Parquet trace (or any Parquet log with the measured-log columns) as `analyze` reads
+/// a CSV log: a regular file, bounded by `options.max_bytes` in file size and in decoded values.
+pub fn read_parquet_log(path: &Path, options: &LogCsvOptions) -> Result<MeasuredLog, AnalysisError> {
+    use parquet::file::reader::{FileReader, SerializedFileReader};
+    use parquet::record::Field;
+    let input = open_log_file(path, options.max_bytes)?;
+    drop(input);
+    let fail = |e: parquet::errors::ParquetError| AnalysisError::Csv(format!("Parquet: {e}"));
+    let file = File::open(path).map_err(|e| AnalysisError::Csv(format!("cannot open '{}': {e}", path.display())))?;
+    let reader = SerializedFileReader::new(file).map_err(fail)?;
+    let meta = reader.metadata().file_metadata();
+    let names: Vec<String> = meta
+        .schema_descr()
+        .columns()
+        .iter()
+        .map(|c| c.name().to_string())
+        .collect();
+    let rows = u64::try_from(meta.num_rows()).unwrap_or(0);
+    if rows.saturating_mul(names.len() as u64).saturating_mul(8) > options.max_bytes {
+        return Err(AnalysisError::TooLarge {
+            limit_bytes: options.max_bytes,
+        });
+    }
+    let mut columns: Vec<Vec<f64>> = vec![Vec::with_capacity(rows as usize); names.len()];
+    for row in reader.get_row_iter(None).map_err(fail)? {
+        let row = row.map_err(fail)?;
+        for (j, (name, field)) in row.get_column_iter().enumerate() {
+            let v = match field {
+                Field::Double(x) => *x,
+                Field::Float(x) => f64::from(*x),
+                Field::Bool(b) => f64::from(u8::from(*b)),
+                Field::Int(x) => f64::from(*x),
+                Field::Long(x) => *x as f64,
+                Field::Null => f64::NAN,
+                other => {
+                    return Err(AnalysisError::Parse {
+                        column: name.clone(),
+                        row: airloop_analysis::RowRef::Sample(columns[j].len()),
+                        text: other.to_string(),
+                        expected: "a number",
+                    });
+                }
+            };
+            columns[j].push(v);
+        }
+    }
+    log_from_columns(&names, columns, options)
 }
 
 fn write_csv(path: &Path, cols: &[(String, Values)], rows: usize) -> Result<(), csv::Error> {
@@ -113,9 +183,10 @@ fn write_csv(path: &Path, cols: &[(String, Values)], rows: usize) -> Result<(), 
     let mut row: Vec<String> = Vec::with_capacity(cols.len());
     for i in 0..rows {
         row.clear();
-        for (k, (_, v)) in cols.iter().enumerate() {
+        for (_, v) in cols {
             row.push(match v {
-                Values::F64(x) if k == 0 => format!("{:.6}", x[i]),
+                // `{}` of an f64 is the shortest text that parses back to the same number.
+                Values::Exact(x) => format!("{}", x[i]),
                 Values::F64(x) => format!("{:.4}", x[i]),
                 Values::Bool(b) => u8::from(b[i]).to_string(),
             });
@@ -132,7 +203,7 @@ fn write_parquet(path: &Path, cols: &[(String, Values)]) -> Result<(), parquet::
         .iter()
         .map(|(name, v)| {
             let physical = match v {
-                Values::F64(_) => Physical::DOUBLE,
+                Values::Exact(_) | Values::F64(_) => Physical::DOUBLE,
                 Values::Bool(_) => Physical::BOOLEAN,
             };
             Type::primitive_type_builder(name, physical)
@@ -155,7 +226,7 @@ fn write_parquet(path: &Path, cols: &[(String, Values)]) -> Result<(), parquet::
             .next_column()?
             .ok_or_else(|| parquet::errors::ParquetError::General("column count".into()))?;
         match v {
-            Values::F64(x) => {
+            Values::Exact(x) | Values::F64(x) => {
                 col.typed::<DoubleType>().write_batch(x, None, None)?;
             }
             Values::Bool(b) => {
@@ -195,12 +266,15 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("airloop-trace-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let path = dir.join("t.parquet");
-        write(&path, &small_trace(), 101_325.0).unwrap();
+        write(&path, &small_trace(), 101_325.0, &[0.001]).unwrap();
         let reader = SerializedFileReader::new(File::open(&path).unwrap()).unwrap();
         assert_eq!(reader.metadata().file_metadata().num_rows(), 3);
         let rows: Vec<_> = reader.get_row_iter(None).unwrap().map(|r| r.unwrap()).collect();
         let names: Vec<String> = rows[0].get_column_iter().map(|(n, _)| n.clone()).collect();
-        let mut csv_names: Vec<String> = columns(&small_trace(), 101_325.0).into_iter().map(|(n, _)| n).collect();
+        let mut csv_names: Vec<String> = columns(&small_trace(), 101_325.0, &[0.001])
+            .into_iter()
+            .map(|(n, _)| n)
+            .collect();
         assert_eq!(names, std::mem::take(&mut csv_names));
         let row2: Vec<&Field> = rows[2].get_column_iter().map(|(_, f)| f).collect();
         assert_eq!(row2[2], &Field::Double(20.0)); // p_c1_kpa, gauge

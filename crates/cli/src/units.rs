@@ -66,24 +66,47 @@ pub fn pressure_set_pa(text: &str) -> Result<Vec<f64>, String> {
         if hi < lo {
             return Err(format!("range '{text}': the end is below the start"));
         }
-        // Round-off of (hi − lo)/step must not drop the end point the user wrote.
-        let n = ((hi - lo) / step + 1e-9).floor() as usize + 1;
-        if n > MAX_RANGE_POINTS {
+        // Round-off of (hi − lo)/step must not drop the end point the user wrote. Counted in
+        // f64 and bounded before the conversion: a step of 1e-300 Pa gives 5e304 points, which
+        // `as usize` saturates and `+ 1` wrapped to 0 (an empty sweep that exited 0, S1).
+        let n = ((hi - lo) / step + 1e-9).floor() + 1.0;
+        if !(n.is_finite() && n <= MAX_RANGE_POINTS as f64) {
             return Err(format!(
-                "range '{text}' has {n} points; at most {MAX_RANGE_POINTS} are allowed"
+                "range '{text}' has {} points (step {} Pa); at most {MAX_RANGE_POINTS} are allowed: use a larger step",
+                eng(n),
+                eng(step)
             ));
         }
-        return Ok((0..n).map(|i| lo + i as f64 * step).collect());
+        return Ok((0..n as usize).map(|i| lo + i as f64 * step).collect());
     }
     let v: Vec<f64> = text.split(',').map(pressure_pa).collect::<Result<_, _>>()?;
     Ok(v)
 }
 
-/// Pressure in kPa for printing: `75`, `7.5`, never `75.00000001`.
+/// Numbers in messages, in engineering form for extreme magnitudes (the analysis crate's rule).
+pub use airloop_analysis::eng;
+
+/// Pressure in kPa for printing: `75`, `7.5`, never `75.00000001`; `1e300` and `1e-300` in
+/// engineering form, never hundreds of digits.
 pub fn kpa(p_pa: f64) -> String {
     let k = p_pa / 1e3;
     let r = (k * 1e6).round() / 1e6;
+    if r.abs() >= 1e6 || (r == 0.0 && k != 0.0) || !r.is_finite() {
+        return eng(k);
+    }
     format!("{r}")
+}
+
+/// A number for a table: `decimals` fixed decimals for ordinary magnitudes, engineering form
+/// beyond 1e6 (never hundreds of digits), `—` for NaN and infinities.
+pub fn table_num(x: f64, decimals: usize) -> String {
+    if !x.is_finite() {
+        "—".into()
+    } else if x.abs() < 1e6 {
+        format!("{x:.decimals$}")
+    } else {
+        eng(x)
+    }
 }
 
 #[cfg(test)]
@@ -146,5 +169,9 @@ mod tests {
         );
         assert!(pressure_set_pa("50kPa..100kPa:0kPa").unwrap_err().contains("positive"));
         assert!(pressure_set_pa("0Pa..1MPa:1Pa").unwrap_err().contains("at most"));
+        // S1: the count used to overflow to 0 points, an empty sweep that exited 0
+        let e = pressure_set_pa("50kPa..100kPa:1e-300Pa").unwrap_err();
+        assert!(e.contains("at most 10000") && e.contains("1e-300 Pa"), "{e}");
+        assert!(e.len() < 200, "{e}");
     }
 }

@@ -153,6 +153,16 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         // The second half of the run: room for a window widened for slow actuators (below).
         opts.record_from_s = (opts.duration_s - (1.5 * exp.window_s + 10.0).max(0.5 * opts.duration_s)).max(0.0);
     }
+    // Two recorded samples are the least the indicators need (U6: "the record has 1 samples").
+    let record_hz = opts.record_hz.unwrap_or(exp.indicator_rate_hz);
+    if !(opts.duration_s * record_hz >= 1.0) {
+        return Err(airloop_analysis::AnalysisError::DurationTooShort {
+            duration_s: opts.duration_s,
+            min_duration_s: 1.0 / record_hz,
+            record_hz,
+        }
+        .into());
+    }
     let outcome = simulate(&system.network, &mut ctl, &opts)?;
     let recirc = exp.mechanism.recirculates();
     let mut row = ResultRow {
@@ -200,13 +210,8 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         .expect("indicators are computed from a recorded trace");
     let record = record_from_trace(trace, system, &outcome.cycle_ends_s)?;
     let power_per_valve = system.network.valves.first().map_or(0.0, |v| v.power_w);
-    // The paper averages over 20 s; an actuator too slow for a few cycles in that time gets a
-    // window of its last four cycles instead, so that its steady state can be judged at all.
-    let ends = &outcome.cycle_ends_s;
-    let window_s = match ends.len() {
-        n if n >= 5 => exp.window_s.max((ends[n - 1] - ends[n - 5]) * 1.02),
-        _ => exp.window_s,
-    };
+    // The paper's 20 s, widened for slow actuators by the rule `analyze` uses too.
+    let window_s = airloop_analysis::widened_window_s(exp.window_s, record.cycle_starts_s().unwrap_or_default());
     row.window_s = window_s;
     let config = IndicatorConfig {
         steady: SteadyConfig {
@@ -323,15 +328,25 @@ pub fn record_from_trace(trace: &Trace, system: &System, cycle_ends_s: &[f64]) -
     for (v, name) in trace.valve_names.iter().enumerate() {
         b = b.valve(name.clone(), trace.command[v].clone());
     }
-    let (t0, t1) = (
-        trace.t_s.first().copied().unwrap_or(0.0),
-        trace.t_s.last().copied().unwrap_or(0.0),
-    );
-    let starts: Vec<f64> = cycle_ends_s.iter().copied().filter(|t| *t >= t0 && *t <= t1).collect();
+    // Cycle starts on the samples they fall on, as the trace file's `cycle_start` column has
+    // them, so that `analyze` on the written trace uses the same window to the last bit.
+    let marks = airloop_analysis::mark_first_samples(&trace.t_s, cycle_ends_s);
+    let starts: Vec<f64> = trace
+        .t_s
+        .iter()
+        .zip(&marks)
+        .filter(|(_, m)| **m)
+        .map(|(t, _)| *t)
+        .collect();
     b = b
         .pump_on(trace.pump_on.clone())
         .pump_power_w(trace.pump_power_w.clone())
         .cycle_starts_s(starts);
+    // What each valve draws, as the trace file carries it: P_valves is then the same whether
+    // computed here or by `analyze` on the written trace.
+    if trace.valve_power_w.len() == trace.t_s.len() {
+        b = b.valve_power_w(trace.valve_power_w.clone());
+    }
     Ok(b.build()?)
 }
 

@@ -31,6 +31,20 @@ pub struct SweepGrid {
 }
 
 impl SweepGrid {
+    /// Number of runs of the grid (what [`SweepGrid::experiments`] would allocate), or `None`
+    /// when it overflows: computed without building the grid, so a caller can bound it first
+    /// (a 9,901 × 9,901 grid used to abort on a 5.1 GB allocation).
+    pub fn runs(&self) -> Option<usize> {
+        self.mechanisms.iter().try_fold(0usize, |sum, m| {
+            let dps = if m.recirculates() {
+                self.dp_pa.len()
+            } else {
+                self.dp_pa.len().min(1)
+            };
+            sum.checked_add(self.p_high_pa.len().checked_mul(dps.max(1))?)
+        })
+    }
+
     /// The experiments of the grid, in a stable order.
     pub fn experiments(&self, base: &Experiment) -> Vec<Experiment> {
         let mut out = Vec::new();
@@ -78,4 +92,33 @@ pub fn sweep(
             r
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_run_count_is_the_length_of_the_grid_and_overflow_is_none() {
+        let grid = SweepGrid {
+            mechanisms: vec![Mechanism::Dido, Mechanism::Iear],
+            p_high_pa: vec![50e3, 60e3, 70e3],
+            dp_pa: vec![5e3, 10e3],
+        };
+        let base = Experiment::from_system(&crate::reference_system(), Mechanism::Dido);
+        // DIDO once per p_high, IEAR per p_high × Δp
+        assert_eq!(grid.runs(), Some(3 + 3 * 2));
+        assert_eq!(grid.runs(), Some(grid.experiments(&base).len()));
+        let no_dp = SweepGrid {
+            dp_pa: vec![],
+            ..grid.clone()
+        };
+        assert_eq!(no_dp.runs(), Some(no_dp.experiments(&base).len()));
+        let huge = SweepGrid {
+            mechanisms: vec![Mechanism::Iear],
+            p_high_pa: vec![0.0; 1 << 20],
+            dp_pa: vec![0.0; 1 << 20],
+        };
+        assert_eq!(huge.runs(), Some(1 << 40));
+    }
 }

@@ -3,14 +3,22 @@
 use std::path::PathBuf;
 
 use airloop_analysis::{
-    GroupBy, GroupStats, IndicatorConfig, LogCsvOptions, PumpPower, SteadyConfig, analyze, read_log_csv_path,
-    read_results_csv_path,
+    AnalysisError, CycleSource, DEFAULT_MAX_LOG_BYTES, GroupBy, GroupStats, IndicatorConfig, LogCsvOptions, PumpPower,
+    SteadyConfig, ValvePower, analyze, default_window_s, read_log_csv_path, read_results_csv_path,
 };
+use airloop_control::Mechanism;
 use clap::Args;
 use serde::Serialize;
 
-use super::{Result, num};
-use crate::units;
+use super::{Result, parse_mechanism};
+use crate::units::{self, table_num as num};
+
+/// Valve power assumed for a log that neither has a `valves_power_w` column nor gets `--valve-power`.
+const DEFAULT_VALVE_POWER_W: f64 = 2.0;
+
+/// The window when `--window` is not given: the paper's 20 s, widened for slow actuators by
+/// the rule `run` uses, so that a trace analysed gives the run's indicators.
+const BASE_WINDOW_S: f64 = 20.0;
 
 const ANALYZE_EXAMPLES: &str = "\
 Examples:
@@ -18,28 +26,45 @@ Examples:
   airloop analyze bench_log.csv --pump-power 11W --window 30s --json
   airloop run double_bellows --trace sim.csv && airloop analyze sim.csv
 
-Log format (CSV, header row, one row per sample; `#` starts a comment):
+Log format (CSV, header row, one row per sample; `#` starts a comment; the last line ends
+with a line end, so that a file cut while written is told from a complete one):
   t_s (or t_ms), p_tank_kpa (required; gauge; also _pa, _bar, or _kpa_abs etc. for absolute),
-  p_<chamber>_kpa, valve_<name> (0/1 command), pump (0/1), pump_power_w.
-Cycles are counted on the first inlet valve (valve_inlet…, valve_in1…).";
+  p_<chamber>_kpa, valve_<name> (0/1 command), pump (0/1), pump_power_w, valves_power_w
+  (all valves together). Each quantity has one column; powers are >= 0.
+Cycles are counted on the first inlet valve (valve_inlet…, valve_in1…). A trace written by
+`airloop run --trace` (CSV or Parquet) gives the run's indicators.";
 
 #[derive(Args, Debug)]
 #[command(after_help = ANALYZE_EXAMPLES)]
 pub struct AnalyzeArgs {
     /// Measured log, CSV
     pub log: PathBuf,
-    /// Electric power of one energized valve (W, mW)
-    #[arg(long, value_name = "W", value_parser = units::power_w, default_value = "2W")]
-    pub valve_power: f64,
+    /// Electric power of one energized valve (W, mW), P_valves = N·this [default: the log's
+    /// valves_power_w column, else 2 W]
+    #[arg(long, value_name = "W", value_parser = units::power_w)]
+    pub valve_power: Option<f64>,
     /// Pump power while the `pump` column is 1, for logs without a pump_power_w column (W)
     #[arg(long, value_name = "W", value_parser = units::power_w)]
     pub pump_power: Option<f64>,
-    /// Trailing window the indicators average over (s, ms, min)
-    #[arg(long, value_name = "T", value_parser = units::duration_s, default_value = "20s")]
-    pub window: f64,
-    /// Mechanism the log was measured under, for the record (dido, iear, …)
-    #[arg(long)]
-    pub mechanism: Option<String>,
+    /// Trailing window the indicators average over (s, ms, min) [default: 20 s, widened to the
+    /// last four cycles for slow actuators, as `run` does]
+    #[arg(long, value_name = "T", value_parser = units::duration_s)]
+    pub window: Option<f64>,
+    /// Mechanism the log was measured under, for the record (dido, iear, eear, iear+eear)
+    #[arg(long, value_parser = parse_mechanism)]
+    pub mechanism: Option<Mechanism>,
+    /// Largest log read, bytes (a bound against devices and runaway files)
+    #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_MAX_LOG_BYTES)]
+    pub max_log_bytes: u64,
+}
+
+/// A log error for the user: the file, the message, and for a size bound the flag that raises it.
+fn log_error(path: &std::path::Path, e: AnalysisError) -> super::CliError {
+    let hint = match e {
+        AnalysisError::TooLarge { .. } => "; raise the limit with --max-log-bytes BYTES",
+        _ => "",
+    };
+    format!("log '{}': {e}{hint}", path.display()).into()
 }
 
 /// The RESULT of a measured log: the simulated row's fields that a log can give.
@@ -62,18 +87,41 @@ struct LogRow {
 }
 
 pub fn run(args: &AnalyzeArgs, json: bool) -> Result<()> {
-    let log = read_log_csv_path(&args.log, &LogCsvOptions::default())
-        .map_err(|e| format!("log '{}': {e}", args.log.display()))?;
+    let options = LogCsvOptions {
+        max_bytes: args.max_log_bytes,
+        ..LogCsvOptions::default()
+    };
+    let log = if crate::trace_file::is_parquet(&args.log) {
+        crate::trace_file::read_parquet_log(&args.log, &options)
+    } else {
+        read_log_csv_path(&args.log, &options)
+    }
+    .map_err(|e| log_error(&args.log, e))?;
     if !log.ignored_columns.is_empty() && !json {
         eprintln!("ignored columns: {}", log.ignored_columns.join(", "));
     }
     let record = &log.record;
+    let window_s = match args.window {
+        Some(w) => w,
+        None => {
+            let starts = record
+                .cycle_starts(&CycleSource::Auto)
+                .map_err(|e| log_error(&args.log, e))?;
+            let t = record.t_s();
+            default_window_s(BASE_WINDOW_S, t[t.len() - 1] - t[0], &starts)
+        }
+    };
     let config = IndicatorConfig {
         steady: SteadyConfig {
-            window_s: args.window,
+            window_s,
             ..SteadyConfig::default()
         },
-        ..IndicatorConfig::new(args.valve_power)
+        valve_power: if args.valve_power.is_some() {
+            ValvePower::PerValve
+        } else {
+            ValvePower::Auto
+        },
+        ..IndicatorConfig::new(args.valve_power.unwrap_or(DEFAULT_VALVE_POWER_W))
     };
     let constant_pump = args.pump_power.unwrap_or(0.0);
     let curve = move |_p: f64| constant_pump;
@@ -95,11 +143,11 @@ pub fn run(args: &AnalyzeArgs, json: bool) -> Result<()> {
         )
         .into());
     };
-    let a = analyze(record, &config, pump).map_err(|e| format!("log '{}': {e}", args.log.display()))?;
+    let a = analyze(record, &config, pump).map_err(|e| log_error(&args.log, e))?;
     let i = a.indicators();
     let reasons: Vec<String> = a.reasons().iter().map(|r| r.to_string()).collect();
     let row = LogRow {
-        mechanism: args.mechanism.clone(),
+        mechanism: args.mechanism.map(|m| m.as_str().to_string()),
         steady: a.is_steady(),
         frequency_hz: i.frequency_hz,
         tank_pressure_kpa: i.tank_pressure_gauge_kpa,
@@ -127,11 +175,11 @@ pub fn run(args: &AnalyzeArgs, json: bool) -> Result<()> {
     println!("  frequency f         {} Hz", num(row.frequency_hz, 3));
     println!("  tank pressure       {} kPa (gauge)", num(row.tank_pressure_kpa, 1));
     println!("  valves on (mean N)  {}", num(row.valves_on_avg, 3));
-    println!(
-        "  valve power         {} W ({} W per valve)",
-        num(row.valve_power_w, 2),
-        args.valve_power
-    );
+    let per_valve = match (args.valve_power, record.valve_power_w()) {
+        (None, Some(_)) => "from the valves_power_w column".to_string(),
+        _ => format!("{} W per valve", units::eng(i.power_per_valve_w)),
+    };
+    println!("  valve power         {} W ({per_valve})", num(row.valve_power_w, 2));
     println!("  pump power          {} W", num(row.pump_power_w, 2));
     println!("  system power P      {} W", num(row.power_w, 2));
     println!("  energy per cycle e  {} mWh/cycle", num(row.energy_mwh_per_cycle, 2));
@@ -167,11 +215,13 @@ const CONDITION_COLUMNS: [&str; 4] = ["mechanism", "p_high_kpa", "p_low_kpa", "d
 pub fn stats(args: &StatsArgs, json: bool) -> Result<()> {
     let path = &args.results;
     let group_by = if args.group_by.is_empty() {
+        // Bounded and regular files only, as the table reader itself.
+        let input = airloop_analysis::open_log_file(path, DEFAULT_MAX_LOG_BYTES)
+            .map_err(|e| format!("results file '{}': {e}", path.display()))?;
         let mut r = csv::ReaderBuilder::new()
             .trim(csv::Trim::All)
             .comment(Some(b'#'))
-            .from_path(path)
-            .map_err(|e| format!("results file '{}': {e}", path.display()))?;
+            .from_reader(input);
         let headers = r
             .headers()
             .map_err(|e| format!("results file '{}': {e}", path.display()))?;
@@ -188,8 +238,13 @@ pub fn stats(args: &StatsArgs, json: bool) -> Result<()> {
     } else {
         GroupBy::Columns(args.group_by.clone())
     };
-    let groups: Vec<GroupStats> =
-        read_results_csv_path(path, &group_by).map_err(|e| format!("results file '{}': {e}", path.display()))?;
+    let groups: Vec<GroupStats> = read_results_csv_path(path, &group_by).map_err(|e| {
+        let hint = match e {
+            AnalysisError::TooLarge { .. } => "; a results table is one row per run",
+            _ => "",
+        };
+        format!("results file '{}': {e}{hint}", path.display())
+    })?;
     if json {
         let s = serde_json::to_string_pretty(&serde_json::json!({
             "file": path.display().to_string(),

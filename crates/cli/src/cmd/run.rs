@@ -76,7 +76,7 @@ pub fn run(args: &RunArgs, json: bool) -> Result<()> {
     let result = airloop_lab::run(&system, &exp)?;
     let mut written = Vec::new();
     if let (Some(path), Some(trace)) = (&args.trace, &result.outcome.trace) {
-        trace_file::write(path, trace, system.network.air.p_atm_pa)?;
+        trace_file::write(path, trace, system.network.air.p_atm_pa, &result.outcome.cycle_ends_s)?;
         written.push(path.clone());
     }
     if let Some(plot) = &args.plot {

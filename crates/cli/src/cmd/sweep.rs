@@ -12,7 +12,7 @@ use super::{PlotFormat, Result, RunSettings, check_point, checked_mechanisms, ex
 use crate::figures::sweep_figures;
 use crate::plot::render;
 use crate::systems;
-use crate::units::{self, PressureSet, kpa};
+use crate::units::{self, PressureSet, kpa, table_num as num};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -52,7 +52,14 @@ pub struct SweepArgs {
     /// Write no plots
     #[arg(long)]
     pub no_plots: bool,
+    /// Largest number of runs the grid may have (mechanisms × p_high × Δp), checked before any starts
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_RUNS, value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_runs: u64,
 }
+
+/// Default bound on the runs of one sweep: a typo in a step (`1Pa` for `1kPa`) should fail
+/// loudly instead of queueing a day of runs (or allocating gigabytes for their list).
+const DEFAULT_MAX_RUNS: u64 = 10_000;
 
 pub fn run(args: &SweepArgs, json: bool) -> Result<()> {
     if args.out.extension().and_then(|e| e.to_str()) != Some("csv") {
@@ -66,6 +73,21 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<()> {
         p_high_pa: args.p_high.clone().map(|s| s.0).unwrap_or_else(|| vec![base.p_high_pa]),
         dp_pa: args.dp.clone().map(|s| s.0).unwrap_or_else(|| vec![base.dp_pa]),
     };
+    let runs = grid.runs().filter(|&n| n as u64 <= args.max_runs).ok_or_else(|| {
+        let n = grid.runs().map_or("more than 2^64".to_string(), |n| n.to_string());
+        format!(
+            "the sweep has {n} runs ({} mechanism(s) × {} p_high × {} Δp for the recirculating ones); at most {} are allowed: use fewer points or raise the limit with --max-runs N",
+            grid.mechanisms.len(),
+            grid.p_high_pa.len(),
+            grid.dp_pa.len(),
+            args.max_runs
+        )
+    })?;
+    if runs == 0 {
+        return Err("the sweep has no runs: give at least one p_high and one mechanism"
+            .to_string()
+            .into());
+    }
     for p in &grid.p_high_pa {
         for dp in &grid.dp_pa {
             check_point(*p, base.p_low_pa, *dp)?;
@@ -147,10 +169,10 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<()> {
             label(&r.mechanism),
             format!("{} kPa", r.p_high_kpa),
             r.dp_kpa.map(|d| format!("{d} kPa")).unwrap_or_else(|| "—".into()),
-            super::num(r.frequency_hz, 3),
-            super::num(r.tank_pressure_kpa, 1),
-            super::num(r.power_w, 2),
-            super::num(r.energy_mwh_per_cycle, 2),
+            num(r.frequency_hz, 3),
+            num(r.tank_pressure_kpa, 1),
+            num(r.power_w, 2),
+            num(r.energy_mwh_per_cycle, 2),
             if r.steady { "yes" } else { "no" }
         );
     }
@@ -164,12 +186,13 @@ fn write_csv(path: &std::path::Path, rows: &[ResultRow]) -> Result<()> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| format!("cannot create folder '{}': {e}", dir.display()))?;
     }
-    let fail = |e: csv::Error| format!("results file '{}': {e}", path.display());
-    let mut w = csv::Writer::from_path(path).map_err(fail)?;
-    for r in rows {
-        w.serialize(r).map_err(fail)?;
-    }
-    w.flush()
-        .map_err(|e| format!("results file '{}': {e}", path.display()))?;
+    crate::atomic::write_atomic(path, |tmp| {
+        let mut w = csv::Writer::from_path(tmp).map_err(|e| e.to_string())?;
+        for r in rows {
+            w.serialize(r).map_err(|e| e.to_string())?;
+        }
+        w.flush().map_err(|e| e.to_string())
+    })
+    .map_err(|e| format!("results file '{}': {e}", path.display()))?;
     Ok(())
 }
