@@ -54,7 +54,7 @@ enum Command {
     Run(RunArgs),
     /// Run a grid of working points in parallel; write a CSV and plots of f and e against p_high.
     Sweep(SweepArgs),
-    /// Indicators (f, p_tank, P, e) of a measured log in CSV.
+    /// Indicators (f, p_tank, P, e) of a measured log in CSV, or of a run's trace (CSV, Parquet).
     Analyze(AnalyzeArgs),
     /// Repeat statistics (means, sample standard deviations, σ_e) per group of a results CSV.
     Stats(StatsArgs),

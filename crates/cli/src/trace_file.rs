@@ -262,6 +262,30 @@ mod tests {
     }
 
     #[test]
+    fn csv_trace_reads_back_bit_for_bit_with_the_cycle_starts() {
+        let dir = std::env::temp_dir().join(format!("airloop-trace-csv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.csv");
+        let mut trace = small_trace();
+        trace.t_s = vec![0.0, 0.1 + 0.2, 0.7]; // 0.30000000000000004: not 0.300000
+        trace.p_abs_pa[0][1] = 226_325.123_456_789_1;
+        trace.pump_power_w = vec![11.188_795_773_282_974; 3];
+        write(&path, &trace, 101_325.0, &[0.1 + 0.2]).unwrap();
+        let log = airloop_analysis::read_log_csv_path(&path, &LogCsvOptions::default()).unwrap();
+        assert_eq!(log.record.t_s(), trace.t_s.as_slice());
+        assert_eq!(log.record.pump_power_w().unwrap(), trace.pump_power_w.as_slice());
+        assert_eq!(log.record.valve_power_w().unwrap(), trace.valve_power_w.as_slice());
+        assert_eq!(log.record.cycle_starts_s().unwrap(), &[0.1 + 0.2]);
+        // gauge kPa and back: round-off of the two conversions only
+        assert!((log.record.p_tank_abs_pa()[1] - 226_325.123_456_789_1).abs() < 1e-9);
+        let parquet = dir.join("t.parquet");
+        write(&parquet, &trace, 101_325.0, &[0.1 + 0.2]).unwrap();
+        let from_parquet = read_parquet_log(&parquet, &LogCsvOptions::default()).unwrap();
+        assert_eq!(from_parquet.record, log.record);
+        assert!(is_parquet(&parquet) && !is_parquet(&path));
+    }
+
+    #[test]
     fn parquet_trace_reads_back_with_the_csv_columns_and_values() {
         let dir = std::env::temp_dir().join(format!("airloop-trace-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();

@@ -30,14 +30,16 @@ Log format (CSV, header row, one row per sample; `#` starts a comment; the last 
 with a line end, so that a file cut while written is told from a complete one):
   t_s (or t_ms), p_tank_kpa (required; gauge; also _pa, _bar, or _kpa_abs etc. for absolute),
   p_<chamber>_kpa, valve_<name> (0/1 command), pump (0/1), pump_power_w, valves_power_w
-  (all valves together). Each quantity has one column; powers are >= 0.
-Cycles are counted on the first inlet valve (valve_inlet…, valve_in1…). A trace written by
+  (all valves together), cycle_start (1 where a cycle starts). Each quantity has one column;
+  powers are >= 0.
+Cycles are counted on the cycle_start column if there is one, else on the first inlet valve
+(valve_inlet…, valve_in1…). A trace written by
 `airloop run --trace` (CSV or Parquet) gives the run's indicators.";
 
 #[derive(Args, Debug)]
 #[command(after_help = ANALYZE_EXAMPLES)]
 pub struct AnalyzeArgs {
-    /// Measured log, CSV
+    /// Measured log, CSV (or a .parquet trace of `airloop run`)
     pub log: PathBuf,
     /// Electric power of one energized valve (W, mW), P_valves = N·this [default: the log's
     /// valves_power_w column, else 2 W]
@@ -46,8 +48,8 @@ pub struct AnalyzeArgs {
     /// Pump power while the `pump` column is 1, for logs without a pump_power_w column (W)
     #[arg(long, value_name = "W", value_parser = units::power_w)]
     pub pump_power: Option<f64>,
-    /// Trailing window the indicators average over (s, ms, min) [default: 20 s, widened to the
-    /// last four cycles for slow actuators, as `run` does]
+    /// Trailing window the indicators average over (s, ms, min) [default: 20 s (half the log
+    /// if shorter), widened to the last four cycles for slow actuators, as `run` does]
     #[arg(long, value_name = "T", value_parser = units::duration_s)]
     pub window: Option<f64>,
     /// Mechanism the log was measured under, for the record (dido, iear, eear, iear+eear)

@@ -5,7 +5,7 @@ use clap::Args;
 
 use super::{Result, label};
 use crate::systems;
-use crate::units::kpa;
+use crate::units::{eng, kpa};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -89,7 +89,11 @@ pub fn run(args: &ShowArgs, json: bool) -> Result<()> {
         kpa(th.p_low_pa - atm),
         kpa(th.dp_recirc_pa)
     );
-    println!("  run         {} s, {:?}", s.simulation.duration_s, s.simulation.mode);
+    println!(
+        "  run         {} s, {:?}",
+        eng(s.simulation.duration_s),
+        s.simulation.mode
+    );
     println!("(`airloop show {} --resolved` prints every parameter)", args.system);
     Ok(())
 }

@@ -152,7 +152,7 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<()> {
         rows.len(),
         system.name,
         jobs,
-        base.options.duration_s,
+        units::eng(base.options.duration_s),
         if unsteady > 0 {
             format!("; {unsteady} not steady (left out of the plots, see the note column)")
         } else {
