@@ -10,6 +10,11 @@
 /// loudly instead of queueing millions of runs.
 pub const MAX_RANGE_POINTS: usize = 10_000;
 
+/// Largest number of points a sweep axis may expand to (8 MB of values): a typo in the step
+/// (`1e-300Pa`) fails here, before the list is built; the runs themselves are bounded over the
+/// whole grid by the sweep's `--max-runs`, which names the flag that raises it.
+pub const MAX_SWEEP_AXIS_POINTS: usize = 1_000_000;
+
 use airloop_config::units as cfg;
 
 /// Atmosphere for `abs` pressures given on the command line (docs/model.md §2).
@@ -52,9 +57,18 @@ pub fn pressure_set(text: &str) -> Result<PressureSet, String> {
     pressure_set_pa(text).map(PressureSet)
 }
 
-/// Pressures for a sweep, Pa: a range `LO..HI:STEP` (HI included when the steps land on it),
-/// a comma list `5kPa,10kPa`, or a single value.
+/// clap value parser of a sweep axis: a [`PressureSet`] of up to [`MAX_SWEEP_AXIS_POINTS`].
+pub fn sweep_pressure_set(text: &str) -> Result<PressureSet, String> {
+    pressure_set_bounded(text, MAX_SWEEP_AXIS_POINTS).map(PressureSet)
+}
+
+/// Pressures, Pa: a range `LO..HI:STEP` (HI included when the steps land on it), a comma list
+/// `5kPa,10kPa`, or a single value; at most [`MAX_RANGE_POINTS`].
 pub fn pressure_set_pa(text: &str) -> Result<Vec<f64>, String> {
+    pressure_set_bounded(text, MAX_RANGE_POINTS)
+}
+
+fn pressure_set_bounded(text: &str, max_points: usize) -> Result<Vec<f64>, String> {
     if let Some((lo, rest)) = text.split_once("..") {
         let (hi, step) = rest
             .split_once(':')
@@ -70,9 +84,9 @@ pub fn pressure_set_pa(text: &str) -> Result<Vec<f64>, String> {
         // f64 and bounded before the conversion: a step of 1e-300 Pa gives 5e304 points, which
         // `as usize` saturates and `+ 1` wrapped to 0 (an empty sweep that exited 0, S1).
         let n = ((hi - lo) / step + 1e-9).floor() + 1.0;
-        if !(n.is_finite() && n <= MAX_RANGE_POINTS as f64) {
+        if !(n.is_finite() && n <= max_points as f64) {
             return Err(format!(
-                "range '{text}' has {} points (step {} Pa); at most {MAX_RANGE_POINTS} are allowed: use a larger step",
+                "range '{text}' has {} points (step {} Pa); at most {max_points} are allowed: use a larger step",
                 eng(n),
                 eng(step)
             ));
@@ -172,6 +186,9 @@ mod tests {
         // S1: the count used to overflow to 0 points, an empty sweep that exited 0
         let e = pressure_set_pa("50kPa..100kPa:1e-300Pa").unwrap_err();
         assert!(e.contains("at most 10000") && e.contains("1e-300 Pa"), "{e}");
+        let e = sweep_pressure_set("50kPa..100kPa:1e-300Pa").unwrap_err();
+        assert!(e.contains("at most 1000000"), "{e}");
+        assert_eq!(sweep_pressure_set("20kPa..119kPa:1Pa").unwrap().0.len(), 99_001);
         assert!(e.len() < 200, "{e}");
     }
 }

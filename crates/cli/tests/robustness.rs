@@ -237,7 +237,7 @@ fn a_sweep_step_that_overflows_the_point_count_is_an_error_naming_the_option() {
     );
     let e = stderr(&o);
     assert!(!o.status.success());
-    assert!(e.contains("--p-high") && e.contains("at most 10000"), "{e}");
+    assert!(e.contains("--p-high") && e.contains("at most 1000000"), "{e}");
     assert!(stdout(&o).is_empty() && !d.join("s1.csv").exists());
 }
 

@@ -30,10 +30,10 @@ pub struct SweepArgs {
     /// System: an embedded name (see `airloop systems`) or a system file
     pub system: String,
     /// p_high values, gauge: LO..HI:STEP or a comma list [default: the system's]
-    #[arg(long, value_name = "SET", value_parser = units::pressure_set)]
+    #[arg(long, value_name = "SET", value_parser = units::sweep_pressure_set)]
     pub p_high: Option<PressureSet>,
     /// Δp values (IEAR): LO..HI:STEP or a comma list [default: the system's]
-    #[arg(long, value_name = "SET", value_parser = units::pressure_set)]
+    #[arg(long, value_name = "SET", value_parser = units::sweep_pressure_set)]
     pub dp: Option<PressureSet>,
     /// Mechanisms, comma-separated [default: all the system supports]
     #[arg(long, value_delimiter = ',', value_parser = parse_mechanism)]
