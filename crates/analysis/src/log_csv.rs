@@ -77,6 +77,11 @@ impl<R: Read> LogInput<R> {
         }
     }
 
+    /// The wrapped reader (to hand a checked file to a reader that bounds it itself).
+    pub fn into_inner(self) -> R {
+        self.inner
+    }
+
     /// True when the input went beyond the limit (the read that crossed it failed).
     pub fn exceeded(&self) -> bool {
         self.exceeded
@@ -255,7 +260,7 @@ fn classify(header: &str, atmosphere_pa: f64) -> Result<Option<Column>> {
 /// Read a measured log from a CSV file: a regular file of at most `options.max_bytes`.
 pub fn read_log_csv_path(path: impl AsRef<Path>, options: &LogCsvOptions) -> Result<MeasuredLog> {
     let input = open_log_file(path.as_ref(), options.max_bytes)?;
-    read_log_csv(input, options)
+    read_log_csv(input.into_inner(), options)
 }
 
 /// Read a measured log from CSV text (see the crate documentation for the format).

@@ -180,7 +180,7 @@ const VALUE_COLUMNS: [&str; 4] = ["frequency_hz", "tank_pressure_kpa", "valve_po
 /// see [`read_results_csv`].
 pub fn read_results_csv_path(path: impl AsRef<Path>, group_by: &GroupBy) -> Result<Vec<GroupStats>> {
     let input = open_log_file(path.as_ref(), DEFAULT_MAX_LOG_BYTES)?;
-    read_results_csv(input, group_by)
+    read_results_csv(input.into_inner(), group_by)
 }
 
 /// Which rule a value column of a results table obeys.
@@ -222,7 +222,17 @@ pub fn read_results_csv<R: io::Read>(reader: R, group_by: &GroupBy) -> Result<Ve
         .trim(csv::Trim::All)
         .comment(Some(b'#'))
         .from_reader(LogInput::new(reader, DEFAULT_MAX_LOG_BYTES));
-    let headers = csv.headers()?.clone();
+    let bounded = |input: &LogInput<R>, e: csv::Error| {
+        if input.exceeded() {
+            input.too_large()
+        } else {
+            AnalysisError::from(e)
+        }
+    };
+    let headers = match csv.headers() {
+        Ok(h) => h.clone(),
+        Err(e) => return Err(bounded(csv.get_ref(), e)),
+    };
     let mut position_of: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
     for (j, h) in headers.iter().enumerate() {
         if let Some(first) = position_of.insert(h, j) {
@@ -254,8 +264,11 @@ pub fn read_results_csv<R: io::Read>(reader: R, group_by: &GroupBy) -> Result<Ve
             .collect::<Result<_>>()?,
     };
     let mut groups: Vec<(GroupKey, Vec<RunResult>, Vec<usize>)> = Vec::new();
-    for row in csv.records() {
-        let row = row?;
+    let mut records = csv.records();
+    // `while let`, not `for`: the loop needs the reader back to tell a bound from a CSV error.
+    #[allow(clippy::while_let_on_iterator)]
+    while let Some(row) = records.next() {
+        let row = row.map_err(|e| bounded(records.reader().get_ref(), e))?;
         let line = row.position().map_or(0, |p| p.line() as usize);
         let mut v = [0.0; 4];
         for (k, &j) in value_idx.iter().enumerate() {
@@ -294,6 +307,7 @@ pub fn read_results_csv<R: io::Read>(reader: R, group_by: &GroupBy) -> Result<Ve
             None => groups.push((key, vec![run], vec![line])),
         }
     }
+    drop(records);
     csv.get_ref().check_complete()?;
     if groups.is_empty() {
         return Err(AnalysisError::TooFewRuns {

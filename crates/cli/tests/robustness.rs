@@ -149,6 +149,8 @@ fn analyze_refuses_a_device_and_a_log_beyond_its_size_limit_naming_the_flag() {
     let d = scratch("robustness", "bounded");
     let e = stderr(&airloop(&d, &["analyze", "/dev/zero"]));
     assert!(e.contains("not a regular file"), "{e}");
+    let e = stderr(&airloop(&d, &["stats", "/dev/zero"]));
+    assert!(e.contains("not a regular file"), "{e}");
     let f = write(&d, "log.csv", &log(|_| "10".into()));
     let e = stderr(&airloop(&d, &["analyze", &f, "--max-log-bytes", "1000"]));
     assert!(e.contains("1000 bytes") && e.contains("--max-log-bytes"), "{e}");
@@ -176,6 +178,9 @@ fn a_negative_quantity_is_a_value_whose_option_is_named() {
     assert!(e.contains("--p-low -5 kPa"), "{e}");
     let e = stderr(&airloop(&d, &["analyze", "x.csv", "--valve-power", "-1W"]));
     assert!(e.contains("--valve-power") && e.contains("must not be negative"), "{e}");
+    // S7: an unknown mechanism was accepted as a label
+    let e = stderr(&airloop(&d, &["analyze", "x.csv", "--mechanism", "turbo"]));
+    assert!(e.contains("unknown mechanism 'turbo'") && e.contains("dido"), "{e}");
     let e = stderr(&airloop(&d, &["run", "double_bellows", "--duration", "-1s"]));
     assert!(e.contains("--duration") && e.contains("positive"), "{e}");
 }
