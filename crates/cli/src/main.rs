@@ -113,7 +113,28 @@ fn allow_negative_quantities(cmd: clap::Command) -> clap::Command {
     cmd
 }
 
+/// `airloop … | head` closes stdout before airloop is done printing, and `println!` then panics
+/// ("failed printing to stdout: Broken pipe", exit 101, with a backtrace). A reader that stops
+/// reading is not a failure of airloop: exit quietly with 141 (128 + SIGPIPE), as a filter
+/// killed by the signal does, and leave every other panic to the default hook.
+fn quiet_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let payload = info.payload();
+        let msg = payload
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| payload.downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info);
+    }));
+}
+
 fn main() -> ExitCode {
+    quiet_broken_pipe();
     let matches = allow_negative_quantities(Cli::command()).get_matches();
     let cli = Cli::from_arg_matches(&matches).unwrap_or_else(|e| e.exit());
     let json = cli.json;

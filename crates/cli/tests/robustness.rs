@@ -323,3 +323,18 @@ fn a_sweep_csv_that_cannot_be_put_in_place_leaves_no_temporary_file() {
     assert!(ok.status.success(), "{}", stderr(&ok));
     assert_eq!(files_in(&d.join("good")), vec!["s.csv".to_string()]);
 }
+
+#[test]
+fn a_reader_that_stops_reading_is_no_panic() {
+    // `airloop design | head -1` panicked ("failed printing to stdout: Broken pipe", exit 101)
+    let (reader, writer) = std::io::pipe().unwrap();
+    drop(reader); // every write to the pipe now fails with EPIPE
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_airloop"))
+        .args(["design", "--channels", "3"])
+        .stdout(writer)
+        .output()
+        .unwrap();
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(141), "{e}");
+    assert!(!e.contains("panicked"), "{e}");
+}
