@@ -80,6 +80,30 @@ impl SteadyConfig {
     }
 }
 
+/// The window to average over for cycle starts `starts_s`: `base_s` (the paper's 20 s), widened
+/// to the last four cycles (+2 %, so that round-off keeps all four inside) for an actuator too
+/// slow for a few cycles in `base_s`, so that its steady state can be judged at all. `run` and
+/// `analyze` both choose their window here, so a trace analysed gives the run's indicators.
+pub fn widened_window_s(base_s: f64, starts_s: &[f64]) -> f64 {
+    match starts_s.len() {
+        n if n >= 5 => base_s.max((starts_s[n - 1] - starts_s[n - 5]) * 1.02),
+        _ => base_s,
+    }
+}
+
+/// The window of a record spanning `record_span_s` when none is given: `base_s`, halved to
+/// half the record for a record shorter than it (shorter runs still give numbers, over the
+/// whole cycles they hold), then [`widened_window_s`]. `airloop run` chooses its window the
+/// same way from its duration.
+pub fn default_window_s(base_s: f64, record_span_s: f64, starts_s: &[f64]) -> f64 {
+    let base = if record_span_s < base_s {
+        0.5 * record_span_s
+    } else {
+        base_s
+    };
+    widened_window_s(base, starts_s)
+}
+
 /// One complete cycle of a record.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct CycleSummary {
