@@ -5,6 +5,7 @@
 //!   quadratures;
 //! - [`sim`]: the loop that interleaves integration with controller actions, in sampled or
 //!   event-located mode, stepping onto every valve kink;
+//! - [`cosim`]: the same loop driven step by step from outside (co-simulation, FMU);
 //! - [`record`]: the trace, mass account and energy totals a run leaves;
 //! - [`reference`](mod@reference): the docs/model.md §14 Double Bellows built in Rust, for tests and benchmarks.
 //!
@@ -26,11 +27,13 @@
 //! assert_eq!(out.trace.unwrap().len(), 1001);
 //! ```
 
+pub mod cosim;
 pub mod ode;
 pub mod plant;
 pub mod record;
 pub mod reference;
 pub mod sim;
 
+pub use cosim::{Cosim, CosimError, External};
 pub use record::{EnergyTotals, MassAccount, Trace};
 pub use sim::{IntegratorKind, Mode, Options, Outcome, SimError, StallReport, simulate};

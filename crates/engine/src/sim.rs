@@ -197,31 +197,31 @@ pub fn simulate<C: Controller>(net: &Network, ctrl: &mut C, opts: &Options) -> R
     }
 }
 
-struct Run<'a, C, S> {
-    net: &'a Network,
-    ctrl: &'a mut C,
-    opts: &'a Options,
-    stepper: S,
-    plant: Plant<'a>,
-    cmd: Commands,
-    applied: Commands,
-    last_change_s: Vec<f64>,
-    pump_last_change_s: f64,
-    energy: EnergyTotals,
-    cycles: u64,
-    cycle_ends: Vec<f64>,
-    stall: Option<StallReport>,
-    trace: Option<Trace>,
-    next_out: u64,
-    ybuf: Vec<f64>,
+pub(crate) struct Run<'a, C, S> {
+    pub(crate) net: &'a Network,
+    pub(crate) ctrl: &'a mut C,
+    pub(crate) opts: &'a Options,
+    pub(crate) stepper: S,
+    pub(crate) plant: Plant<'a>,
+    pub(crate) cmd: Commands,
+    pub(crate) applied: Commands,
+    pub(crate) last_change_s: Vec<f64>,
+    pub(crate) pump_last_change_s: f64,
+    pub(crate) energy: EnergyTotals,
+    pub(crate) cycles: u64,
+    pub(crate) cycle_ends: Vec<f64>,
+    pub(crate) stall: Option<StallReport>,
+    pub(crate) trace: Option<Trace>,
+    pub(crate) next_out: u64,
+    pub(crate) ybuf: Vec<f64>,
     /// Pressures of one actuator's chambers, for its bending angle.
-    chamber_p: Vec<f64>,
-    switches: u64,
-    events: u64,
+    pub(crate) chamber_p: Vec<f64>,
+    pub(crate) switches: u64,
+    pub(crate) events: u64,
 }
 
 impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
-    fn new(net: &'a Network, ctrl: &'a mut C, opts: &'a Options, stepper: S) -> Self {
+    pub(crate) fn new(net: &'a Network, ctrl: &'a mut C, opts: &'a Options, stepper: S) -> Self {
         let nv = net.valves.len();
         Run {
             net,
@@ -256,7 +256,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
     }
 
     /// Applies the controller's commands at `t`; `true` if any changed.
-    fn apply(&mut self, t: f64) -> bool {
+    pub(crate) fn apply(&mut self, t: f64) -> bool {
         let mut changed = false;
         for v in 0..self.cmd.valves.len() {
             let on = self.cmd.valves[v];
@@ -286,7 +286,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
     }
 
     /// Calls the controller at `t` with the state in `ybuf`; `true` if a command changed.
-    fn control(&mut self, t: f64) -> bool {
+    pub(crate) fn control(&mut self, t: f64) -> bool {
         let n = self.n();
         self.ctrl.update(t, &self.ybuf[..n], &mut self.cmd);
         let st = self.ctrl.status();
@@ -380,23 +380,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
 
     fn go(mut self) -> Result<Outcome, SimError> {
         let n = self.n();
-        if let Some((sensors, valves)) = self.ctrl.sizes()
-            && (sensors > n || valves > self.net.valves.len())
-        {
-            return Err(SimError::Mismatch {
-                controller: valves,
-                sensors,
-                valves: self.net.valves.len(),
-                nodes: n,
-            });
-        }
-        for (i, node) in self.net.nodes.iter().enumerate() {
-            self.ybuf[i] = node.p0_abs_pa;
-        }
-        dynamics::volumes(self.net, 0.0, &self.ybuf[..n], &mut self.plant.ws)?;
-        let mut initial = vec![0.0; n];
-        dynamics::masses(self.net, &self.ybuf[..n], &self.plant.ws, &mut initial);
-
+        let initial = self.initial_state()?;
         self.control(0.0);
         let y0 = self.ybuf.clone();
         self.stepper.reset(&mut self.plant, 0.0, &y0)?;
@@ -406,40 +390,11 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
         }
         let t_end = self.stepper.t();
         self.record_until(t_end, true)?;
-        // Close the books on energized time.
-        for v in 0..self.applied.valves.len() {
-            if self.applied.valves[v] {
-                self.energy.valve_on_s[v] += t_end - self.last_change_s[v];
-            }
-        }
-        if self.applied.pump {
-            self.energy.pump_on_s += t_end - self.pump_last_change_s;
-        }
-        self.energy.valve_energy_j = self
-            .energy
-            .valve_on_s
-            .iter()
-            .zip(&self.net.valves)
-            .map(|(s, v)| s * v.power_w)
-            .sum();
         let y = self.stepper.y().to_vec();
-        self.energy.pump_energy_j = y[self.plant.energy_index()];
-        dynamics::volumes(self.net, t_end, &y[..n], &mut self.plant.ws)?;
-        let mut fin = vec![0.0; n];
-        dynamics::masses(self.net, &y[..n], &self.plant.ws, &mut fin);
-        let np = self.net.pumps.len();
-        let mass = MassAccount {
-            nodes: (0..n)
-                .map(|i| NodeMass {
-                    name: self.net.nodes[i].name.clone(),
-                    initial_kg: initial[i],
-                    final_kg: fin[i],
-                    from_atmosphere_kg: y[n + i],
-                    to_atmosphere_kg: y[2 * n + i],
-                })
-                .collect(),
-            pumped_kg: y[3 * n..3 * n + np].to_vec(),
-        };
+        let mut energy = EnergyTotals::default();
+        self.energy_at(t_end, &y, &mut energy);
+        self.energy = energy;
+        let mass = self.mass_account(t_end, &y, &initial)?;
         Ok(Outcome {
             t_end_s: t_end,
             final_p_abs_pa: y[..n].to_vec(),
@@ -462,8 +417,75 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
         })
     }
 
+    /// Checks the controller against the network and puts the initial pressures in `ybuf`;
+    /// returns the air mass of each node then, kg.
+    pub(crate) fn initial_state(&mut self) -> Result<Vec<f64>, SimError> {
+        let n = self.n();
+        if let Some((sensors, valves)) = self.ctrl.sizes()
+            && (sensors > n || valves > self.net.valves.len())
+        {
+            return Err(SimError::Mismatch {
+                controller: valves,
+                sensors,
+                valves: self.net.valves.len(),
+                nodes: n,
+            });
+        }
+        for (i, node) in self.net.nodes.iter().enumerate() {
+            self.ybuf[i] = node.p0_abs_pa;
+        }
+        dynamics::volumes(self.net, 0.0, &self.ybuf[..n], &mut self.plant.ws)?;
+        let mut initial = vec![0.0; n];
+        dynamics::masses(self.net, &self.ybuf[..n], &self.plant.ws, &mut initial);
+        Ok(initial)
+    }
+
+    /// The energy books closed at `t` with the state `y` then, into `out` (reusing its
+    /// storage: no allocation once `out` has held a run's totals).
+    pub(crate) fn energy_at(&self, t: f64, y: &[f64], out: &mut EnergyTotals) {
+        // Field by field: a derived `clone_from` would allocate a new vector.
+        out.valve_on_s.clone_from(&self.energy.valve_on_s);
+        out.pump_on_s = self.energy.pump_on_s;
+        for v in 0..self.applied.valves.len() {
+            if self.applied.valves[v] {
+                out.valve_on_s[v] += t - self.last_change_s[v];
+            }
+        }
+        if self.applied.pump {
+            out.pump_on_s += t - self.pump_last_change_s;
+        }
+        out.valve_energy_j = out
+            .valve_on_s
+            .iter()
+            .zip(&self.net.valves)
+            .map(|(s, v)| s * v.power_w)
+            .sum();
+        out.pump_energy_j = y[self.plant.energy_index()];
+    }
+
+    /// The mass account at `t` with the state `y` then, from the `initial` node masses.
+    pub(crate) fn mass_account(&mut self, t: f64, y: &[f64], initial: &[f64]) -> Result<MassAccount, SimError> {
+        let n = self.n();
+        dynamics::volumes(self.net, t, &y[..n], &mut self.plant.ws)?;
+        let mut fin = vec![0.0; n];
+        dynamics::masses(self.net, &y[..n], &self.plant.ws, &mut fin);
+        let np = self.net.pumps.len();
+        Ok(MassAccount {
+            nodes: (0..n)
+                .map(|i| NodeMass {
+                    name: self.net.nodes[i].name.clone(),
+                    initial_kg: initial[i],
+                    final_kg: fin[i],
+                    from_atmosphere_kg: y[n + i],
+                    to_atmosphere_kg: y[2 * n + i],
+                })
+                .collect(),
+            pumped_kg: y[3 * n..3 * n + np].to_vec(),
+        })
+    }
+
     /// Restarts the integrator from the state in `ybuf` at `t`.
-    fn restart(&mut self, t: f64) -> Result<(), SimError> {
+    pub(crate) fn restart(&mut self, t: f64) -> Result<(), SimError> {
         let y = std::mem::take(&mut self.ybuf);
         let r = self.stepper.reset(&mut self.plant, t, &y);
         self.ybuf = y;

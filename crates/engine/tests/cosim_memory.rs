@@ -1,0 +1,82 @@
+//! `Cosim::step_to` does not allocate: after a warm-up, thousands of 1 ms steps (with command
+//! changes from outside, or with the controller inside switching valves) make no heap
+//! allocation at all.
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+use airloop_control::Mechanism;
+use airloop_engine::reference::{controller, double_bellows_s14};
+use airloop_engine::{Cosim, Options};
+
+struct Counting;
+
+thread_local! {
+    // Per thread: the test harness's own threads allocate too.
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+
+fn bump() {
+    ALLOCS.with(|c| c.set(c.get() + 1));
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        bump();
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        bump();
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn opts() -> Options {
+    Options {
+        duration_s: 10.0,
+        keep_cycle_times: false,
+        ..Options::default()
+    }
+}
+
+#[test]
+fn stepping_with_the_controller_inside_does_not_allocate() {
+    let net = double_bellows_s14();
+    let opts = opts();
+    let mut ctl = controller(Mechanism::Iear);
+    let mut cs = Cosim::with_controller(&net, &mut ctl, &opts).unwrap();
+    cs.step_to(0.1).unwrap();
+    let before = ALLOCS.with(Cell::get);
+    for i in 101..=6000 {
+        cs.step_to(i as f64 * 1e-3).unwrap();
+    }
+    let after = ALLOCS.with(Cell::get);
+    assert!(cs.cycles() > 3 && cs.switches() > 20, "the controller must have acted");
+    assert_eq!(after - before, 0, "allocations in 5900 steps");
+}
+
+#[test]
+fn stepping_with_commands_from_outside_does_not_allocate() {
+    let net = double_bellows_s14();
+    let opts = opts();
+    let mut cs = Cosim::plant_only(&net, &opts).unwrap();
+    cs.set_pump(true).unwrap();
+    cs.step_to(0.1).unwrap();
+    let before = ALLOCS.with(Cell::get);
+    for i in 101..=6000 {
+        // Inflate and deflate chamber 1 every 0.3 s.
+        let inflate = (i / 300) % 2 == 0;
+        cs.set_valve(0, inflate).unwrap();
+        cs.set_valve(2, !inflate).unwrap();
+        cs.step_to(i as f64 * 1e-3).unwrap();
+        let _ = (cs.pressures()[1], cs.energy().valve_energy_j, cs.bending_angles()[0]);
+    }
+    let after = ALLOCS.with(Cell::get);
+    assert!(cs.switches() > 15, "{}", cs.switches());
+    assert_eq!(after - before, 0, "allocations in 5900 steps");
+}
