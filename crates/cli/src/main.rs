@@ -14,7 +14,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 use cmd::{
-    AnalyzeArgs, CalibrateArgs, CompareArgs, DesignArgs, FitArgs, RigArgs, RunArgs, ShowArgs, StatsArgs, SweepArgs,
+    AnalyzeArgs, CalibrateArgs, CompareArgs, DesignArgs, FitArgs, FmuArgs, RigArgs, RunArgs, ShowArgs, StatsArgs,
+    SweepArgs,
 };
 
 const EXAMPLES: &str = "\
@@ -69,6 +70,8 @@ enum Command {
     Rig(RigArgs),
     /// Fit system parameters (valve C, pump free flow, tank volume, valve τ) to a measured trace.
     Calibrate(CalibrateArgs),
+    /// Export the system as an FMI 2.0 co-simulation FMU (plant only, or with its controller).
+    Fmu(FmuArgs),
 }
 
 fn main() -> ExitCode {
@@ -87,6 +90,7 @@ fn main() -> ExitCode {
         Some(Command::Fit(a)) => cmd::fit::run(&a, json),
         Some(Command::Rig(a)) => cmd::rig::run(&a, json),
         Some(Command::Calibrate(a)) => cmd::calibrate::run(&a, json),
+        Some(Command::Fmu(a)) => cmd::fmu::run(&a, json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
