@@ -55,6 +55,13 @@ use crate::plant::Plant;
 use crate::record::{EnergyTotals, MassAccount};
 use crate::sim::{IntegratorKind, Mode, Options, Run, SimError, StallReport};
 
+/// A controller sample this close after a communication time `t` (times `max(1, |t|)`) is
+/// taken within the step ending at `t`: an importer's clock is a running sum of step sizes,
+/// some ulps off the sample grid `k / rate` (60 000 sums of 1 ms drift up to ~1e-10 s). The
+/// controller's own clock slack (`T_EPS_S` in `airloop_control`) is the same 1e-9 s; a sample
+/// period is 1e-3 s.
+const CLOCK_SLACK_S: f64 = 1e-9;
+
 /// The controller of the plant-only mode: it never acts (the commands come from outside).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct External;
@@ -406,13 +413,16 @@ impl<'a, C: Controller + Clone> Cosim<'a, C> {
             self.fresh = true;
         }
         let stop = self.run.opts.duration_s;
+        // Samples up to here belong to this step: an importer's clock is a running sum of
+        // step sizes, a few ulps off the sample grid `k / rate`.
+        let reach = (target + CLOCK_SLACK_S * target.abs().max(1.0)).min(stop);
         loop {
             if let Some(rate) = self.rate_hz {
                 // The controller samples within the step taken, as far as the target.
                 let t1 = self.run.stepper.t();
                 loop {
                     let tk = self.k as f64 / rate;
-                    if tk > t1 || tk > target {
+                    if tk > t1 || tk > reach {
                         break;
                     }
                     self.run.stepper.interpolate(tk, &mut self.run.ybuf);
@@ -430,7 +440,9 @@ impl<'a, C: Controller + Clone> Cosim<'a, C> {
                     return self.refresh();
                 }
             }
-            if self.run.stepper.t() >= target {
+            // A sample within the slack after the target still needs the integrator there.
+            let due = self.rate_hz.map(|r| self.k as f64 / r).filter(|tk| *tk <= reach);
+            if self.run.stepper.t() >= target && due.is_none_or(|tk| self.run.stepper.t() >= tk) {
                 break;
             }
             let r = &mut self.run;

@@ -367,3 +367,32 @@ fn timing_of_1ms_steps() {
         1e-3 / per
     );
 }
+
+#[test]
+fn an_importers_running_clock_meets_the_controller_samples() {
+    // An importer adds up its step sizes: after k steps of 1 ms its clock is a few ulps off
+    // k / 1000. The controller's sample k is still taken within the step ending there, so the
+    // commands read at each communication point are those of `simulate`'s trace row.
+    let (out, _) = reference_run(Mechanism::Iear);
+    let net = double_bellows_s14();
+    let opts = opts_no_trace();
+    let mut ctl = controller(Mechanism::Iear);
+    let mut cs = Cosim::with_controller(&net, &mut ctl, &opts).unwrap();
+    let tr = out.trace.as_ref().unwrap();
+    let (mut t, mut off_grid) = (0.0f64, 0);
+    for k in 1..(DURATION_S * 1000.0) as usize {
+        t += 1e-3;
+        if t != k as f64 / 1000.0 {
+            off_grid += 1;
+        }
+        cs.step_to(t).unwrap();
+        let row = k * 10;
+        for v in 0..net.valves.len() {
+            assert_eq!(cs.commands().valves[v], tr.command[v][row], "t = {t}, valve {v}");
+        }
+    }
+    assert!(
+        off_grid > 1000,
+        "the running sum must leave the grid for this test to mean anything"
+    );
+}

@@ -1,0 +1,121 @@
+//! `cargo xtask test [--python-only]`: the workspace's Rust tests, then the FMU tested under a
+//! real FMI importer, FMPy (issue 9: crates/fmu/tests/python).
+//!
+//! FMPy and pytest go into a virtual environment under `target/fmpy-venv` (pip, from PyPI).
+//! When they cannot be installed (no Python, no network) the FMPy suite is skipped with one
+//! line, unless `CI=true`: then that is a failure, so CI never passes without it.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode};
+
+fn root() -> PathBuf {
+    // crates/xtask → the workspace.
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn cargo() -> Command {
+    let mut c = Command::new(std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into()));
+    c.current_dir(root());
+    c
+}
+
+fn run(what: &str, c: &mut Command) -> Result<(), String> {
+    let status = c.status().map_err(|e| format!("{what}: cannot start: {e}"))?;
+    if status.success() {
+        Ok(())
+    } else {
+        Err(format!("{what} failed ({status})"))
+    }
+}
+
+/// The venv's Python with fmpy and pytest importable, or why there is none.
+fn python_env(venv: &Path) -> Result<PathBuf, String> {
+    let py = venv.join(if cfg!(windows) {
+        "Scripts/python.exe"
+    } else {
+        "bin/python"
+    });
+    if !py.is_file() {
+        let base = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+        let ok = Command::new(&base)
+            .args(["-m", "venv"])
+            .arg(venv)
+            .status()
+            .map_err(|e| format!("{base} not found ({e})"))?;
+        if !ok.success() {
+            return Err(format!("`{base} -m venv` failed"));
+        }
+    }
+    let importable = |py: &Path| {
+        Command::new(py)
+            .args(["-c", "import fmpy, pytest"])
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if !importable(&py) {
+        let out = Command::new(&py)
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+                "fmpy",
+                "pytest",
+            ])
+            .output()
+            .map_err(|e| format!("pip: cannot start: {e}"))?;
+        if !out.status.success() || !importable(&py) {
+            let err = String::from_utf8_lossy(&out.stderr);
+            let last = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+            return Err(format!("pip could not install fmpy and pytest ({})", last.trim()));
+        }
+    }
+    Ok(py)
+}
+
+fn fmpy_suite() -> Result<(), String> {
+    run(
+        "cargo build --release -p airloop -p airloop-fmu",
+        cargo().args(["build", "--release", "-p", "airloop", "-p", "airloop-fmu"]),
+    )?;
+    let target = root().join("target");
+    let py = match python_env(&target.join("fmpy-venv")) {
+        Ok(py) => py,
+        Err(why) if std::env::var("CI").as_deref() != Ok("true") => {
+            println!("skipping the FMPy tests: {why}");
+            return Ok(());
+        }
+        Err(why) => return Err(format!("the FMPy tests cannot run under CI: {why}")),
+    };
+    let scratch = target.join("fmu-test");
+    std::fs::create_dir_all(&scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;
+    run(
+        "the FMPy tests",
+        Command::new(py)
+            .args(["-m", "pytest", "-q", "crates/fmu/tests/python"])
+            .current_dir(root())
+            .env("AIRLOOP_BIN", target.join("release").join("airloop"))
+            .env("AIRLOOP_FMU_TMP", &scratch),
+    )
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let result = match args.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
+        ["test"] => run(
+            "cargo test --workspace --release",
+            cargo().args(["test", "--workspace", "--release"]),
+        )
+        .and_then(|()| fmpy_suite()),
+        ["test", "--python-only"] => fmpy_suite(),
+        _ => Err("usage: cargo xtask test [--python-only]".into()),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("xtask: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}
