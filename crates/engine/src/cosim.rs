@@ -500,6 +500,11 @@ impl<'a, C: Controller + Clone> Cosim<'a, C> {
         Ok(())
     }
 
+    /// Whether a controller runs inside (else the commands come from outside).
+    pub fn controller_inside(&self) -> bool {
+        self.rate_hz.is_some()
+    }
+
     /// Current communication time, s.
     pub fn time(&self) -> f64 {
         self.t
@@ -538,6 +543,11 @@ impl<'a, C: Controller + Clone> Cosim<'a, C> {
     /// The commands in force (those set since the last step act at the next `step_to`).
     pub fn commands(&self) -> &Commands {
         &self.run.applied
+    }
+    /// The commands as last set from outside (plant-only mode), in force from the next
+    /// `step_to` on; with the controller inside, those it gave at its latest sample.
+    pub fn commands_set(&self) -> &Commands {
+        &self.run.cmd
     }
     pub fn pump_on(&self) -> bool {
         self.run.applied.pump

@@ -362,9 +362,11 @@ fn timing_of_1ms_steps() {
     }
     let per = start.elapsed().as_secs_f64() / 60_000.0;
     eprintln!(
-        "IEAR with the controller inside, 60 s in 1 ms steps: {:.2} µs per step, {:.0}× real time",
+        "IEAR with the controller inside, 60 s in 1 ms steps: {:.2} µs per step, {:.0}× real time ({:?}, {} cycles)",
         per * 1e6,
-        1e-3 / per
+        1e-3 / per,
+        cs.work(),
+        cs.cycles()
     );
 }
 

@@ -431,15 +431,19 @@ impl Instance {
         }
     }
 
-    /// `fmi2GetBoolean` of one variable.
+    /// `fmi2GetBoolean` of one variable: an input reads back as set (FMI 2.0 §2.1.7), a
+    /// command of the controller inside as in force.
     pub fn get_boolean(&mut self, vr: u32) -> Res<bool> {
         self.check_readable()?;
         let v = self.var(vr, Base::Boolean)?.source;
         let sim = self.ensure_sim()?;
-        Ok(on_sim!(sim, s => match v {
-            Source::ValveCommand(i) => s.commands().valves[i],
-            Source::PumpCommand => s.commands().pump,
-            _ => unreachable!("every Boolean source is listed"),
+        Ok(on_sim!(sim, s => {
+            let cmd = if s.controller_inside() { s.commands() } else { s.commands_set() };
+            match v {
+                Source::ValveCommand(i) => cmd.valves[i],
+                Source::PumpCommand => cmd.pump,
+                _ => unreachable!("every Boolean source is listed"),
+            }
         }))
     }
 

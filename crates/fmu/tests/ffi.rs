@@ -144,6 +144,10 @@ fn plant_fmu_equals_the_stepping_api() {
         if i == 300 || i == 900 {
             let on = i == 300;
             assert_eq!(fmu.set_bool(inlet1, on), fmi2OK);
+            // An input reads back as set, before the step that applies it.
+            let mut b = -1;
+            assert_eq!(unsafe { fmi2GetBoolean(fmu.c, &inlet1, 1, &mut b) }, fmi2OK);
+            assert_eq!(b, if on { fmi2True } else { fmi2False });
             cs.set_valve(0, on).unwrap();
         }
         assert_eq!(fmu.step(t, 1e-3), fmi2OK, "{}", last_error());
@@ -277,5 +281,45 @@ fn instantiation_checks_type_guid_and_resources() {
         fmi2FreeInstance(ok);
         let v: *const c_char = fmi2GetVersion();
         assert_eq!(CStr::from_ptr(v).to_str().unwrap(), "2.0");
+    }
+}
+
+/// A quick timing of a 1 ms `fmi2DoStep` with one output read (not an assertion:
+/// `cargo test --release -p airloop-fmu --test ffi -- --ignored --nocapture`).
+#[test]
+#[ignore]
+fn timing_of_a_1ms_do_step() {
+    for with_controller in [true, false] {
+        let settings = Settings { with_controller };
+        let fmu = Fmu::new(&format!("timing{with_controller}"), settings);
+        fmu.init(60.0);
+        let p = vr(settings, "p.c1");
+        let (inlet1, outlet1) = (vr(settings, "valve.inlet1"), vr(settings, "valve.outlet1"));
+        if !with_controller {
+            assert_eq!(fmu.set_bool(vr(settings, "pump.on"), true), fmi2OK);
+        }
+        let start = std::time::Instant::now();
+        let mut x = 0.0;
+        for i in 0..60_000 {
+            if !with_controller {
+                // A bang-bang loop on chamber 1 at 1 kHz, as an importer's controller would.
+                let low = x < 151_325.0;
+                fmu.set_bool(inlet1, low);
+                fmu.set_bool(outlet1, !low);
+            }
+            assert_eq!(fmu.step(i as f64 * 1e-3, 1e-3), fmi2OK);
+            x = fmu.real(p);
+        }
+        let per = start.elapsed().as_secs_f64() / 60_000.0;
+        eprintln!(
+            "{}: {:.2} µs per 1 ms fmi2DoStep, {:.0}× real time",
+            if with_controller {
+                "IEAR inside"
+            } else {
+                "plant only, bang-bang from outside"
+            },
+            per * 1e6,
+            1e-3 / per
+        );
     }
 }

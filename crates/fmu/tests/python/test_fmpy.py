@@ -173,3 +173,50 @@ def test_two_instances_in_one_process_share_no_state(fmus):
     assert lone.real("p.c1") == final_a
     lone.close()
     assert peak_b < peak_a - 10e3
+
+
+def test_a_dido_written_in_python_over_the_plant_fmu_matches_airloops_dido(fmus):
+    # double_bellows's [controller]: p_high 75 kPa, p_low 10 kPa, tank pump hysteresis
+    # 120 / 125 kPa (gauge).
+    p_high, p_low = P_ATM + 75e3, P_ATM + 10e3
+    pump_on_below, pump_off_above = P_ATM + 120e3, P_ATM + 125e3
+    # DIDO (docs/model.md §8): inflate one chamber from the tank while venting the other,
+    # each valve held open until its chamber reaches its threshold.
+    phases = [
+        [("inlet1", "c1", lambda p: p >= p_high), ("outlet2", "c2", lambda p: p <= p_low)],
+        [("inlet2", "c2", lambda p: p >= p_high), ("outlet1", "c1", lambda p: p <= p_low)],
+    ]
+    s = Slave(fmus["plant"], "dido", stop=60.0)
+    valves = ["inlet1", "inlet2", "outlet1", "outlet2", "link21", "link12"]
+    phase, done, pump = 0, [False, False], None
+    log = []
+    for k in range(60_001):
+        p = {n: s.real("p." + n) for n in ("tank", "c1", "c2")}
+        # At most one change of phase per sample, as airloop's controller.
+        for _ in range(2):
+            done = [d or cond(p[node]) for d, (_, node, cond) in zip(done, phases[phase])]
+            if not all(done):
+                break
+            phase, done = (phase + 1) % 2, [False, False]
+        pump = p["tank"] < pump_off_above if pump is None else (
+            False if pump and p["tank"] >= pump_off_above else True if not pump and p["tank"] <= pump_on_below else pump
+        )
+        opened = {v for (v, _, _), d in zip(phases[phase], done) if not d}
+        for v in valves:
+            s.fmu.setBoolean([s.vr["valve." + v]], [v in opened])
+        s.fmu.setBoolean([s.vr["pump.on"]], [pump])
+        log.append(log_row(s, valves, k * STEP))
+        if k < 60_000:
+            s.step()
+    s.close()
+    path = TMP / "python_dido.csv"
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=list(log[0]))
+        w.writeheader()
+        w.writerows(log)
+    ours = json.loads(airloop("--json", "analyze", str(path), "--valve-power", "2.5W"))["results"][0]
+    theirs = json.loads(airloop("--json", "run", SYSTEM, "--mechanism", "dido"))["results"][0]
+    # The issue asks for 1 %; both controllers act at the same 1 kHz samples with the same
+    # rule, so they agree to round-off (measured: equal), and 1e-6 holds them to it.
+    assert ours["frequency_hz"] == pytest.approx(theirs["frequency_hz"], rel=1e-6)
+    assert ours["steady"]
