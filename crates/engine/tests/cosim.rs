@@ -398,3 +398,45 @@ fn an_importers_running_clock_meets_the_controller_samples() {
         "the running sum must leave the grid for this test to mean anything"
     );
 }
+
+#[test]
+fn a_stall_stops_the_handle_where_simulate_stops() {
+    // No pump and a tank at 40 kPa: chamber 1 can never reach p_high = 75 kPa, and the
+    // controller gives up (no progress within its 3 s window).
+    let mut net = double_bellows_s14();
+    net.pumps.clear();
+    net.nodes[0].p0_abs_pa = net.air.p_atm_pa + 40e3;
+    let opts = opts_no_trace();
+    let out = simulate(&net, &mut controller(Mechanism::Dido), &opts).unwrap();
+    let stall = out.stall.as_ref().expect("the reference run stalls");
+    let mut ctl = controller(Mechanism::Dido);
+    let mut cs = Cosim::with_controller(&net, &mut ctl, &opts).unwrap();
+    let mut stopped = None;
+    for i in 1..=8000 {
+        match cs.step_to(i as f64 * 1e-3) {
+            Ok(()) => {}
+            Err(CosimError::Stalled(r)) => {
+                stopped = Some((i, r));
+                break;
+            }
+            Err(e) => panic!("{e}"),
+        }
+    }
+    let (i, r) = stopped.expect("the handle reports the stall");
+    assert_eq!(r.t_s, stall.t_s);
+    assert_eq!(
+        cs.time(),
+        out.t_end_s,
+        "the handle stops at the stall's sample, as simulate"
+    );
+    assert!(cs.time() <= i as f64 * 1e-3);
+    assert_eq!(cs.pressures(), &out.final_p_abs_pa[..]);
+    // Further steps are refused, with the stall named; a reset starts over.
+    let e = cs.step_to(7.9).unwrap_err();
+    assert!(
+        matches!(e, CosimError::Stalled(_)) && e.to_string().contains("stalled"),
+        "{e}"
+    );
+    cs.reset().unwrap();
+    cs.step_to(1.0).unwrap();
+}

@@ -114,6 +114,12 @@ pub fn run(args: &FmuArgs, json: bool) -> Result<()> {
         // Refuse here what fmi2Instantiate would refuse later.
         sys.controller_for(sys.controller.mechanism, &sys.controller.thresholds)
             .map_err(|e| e.to_string())?;
+        if sys.simulation.mode == airloop_engine::Mode::EventLocated {
+            eprintln!(
+                "note: {} asks for event-located control; inside the FMU the controller is sampled at 1 kHz",
+                args.system
+            );
+        }
     }
     if args.output.extension().and_then(|e| e.to_str()) != Some("fmu") {
         return Err(format!("-o {}: the file name must end in .fmu", args.output.display()).into());
