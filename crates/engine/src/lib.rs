@@ -5,6 +5,7 @@
 //!   quadratures;
 //! - [`sim`]: the loop that interleaves integration with controller actions, in sampled or
 //!   event-located mode, stepping onto every valve kink;
+//! - [`cosim`]: the same loop driven step by step from outside (co-simulation, FMU);
 //! - [`record`]: the trace, mass account and energy totals a run leaves;
 //! - [`limits`]: the work a run may do (samples to take and keep, steps per simulated second),
 //!   and the progress it publishes;
@@ -29,6 +30,7 @@
 //! assert_eq!(out.trace.unwrap().len(), 1001);
 //! ```
 
+pub mod cosim;
 pub mod diagnose;
 pub mod limits;
 pub mod ode;
@@ -37,6 +39,7 @@ pub mod record;
 pub mod reference;
 pub mod sim;
 
+pub use cosim::{Cosim, CosimError, External};
 pub use diagnose::Stiffness;
 pub use limits::{LimitExceeded, Limits, Progress};
 pub use record::{EnergyTotals, MassAccount, Trace};
