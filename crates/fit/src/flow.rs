@@ -2,14 +2,21 @@
 //!
 //! Samples: `Ψ = V_high/(R_s T)·(−dp_high/dt)` at the smoothed `(p_high, p_low)`, keeping only
 //! samples with `p_high − p_low` above a threshold (near equilibrium the flow is tiny and the
-//! relative derivative noise huge). Two models are fitted: the constrained quartic of iso.md and
+//! relative derivative noise huge). Two models are fitted: the constrained quartic of S38 and
 //! the ISO 6358 law.
+//!
+//! The laws themselves are `airloop_model`'s ([`Iso6358`], [`Quartic`]): a fit is evaluated by
+//! the very code that simulates it, so a snippet pasted into a system file means there what it
+//! meant here. This module only adds what fitting needs (sample extraction, the parameter
+//! gradient of the ISO 6358 shape, the least-squares solves).
 
 use crate::derivative::{SavitzkyGolay, SgConfig};
 use crate::error::FitError;
 use crate::log::FlowTest;
 use crate::lsq::{FitQuality, Lsq, QualityAcc, solve_dense};
-use crate::units::{R_S_T, RHO_N, poly_variable};
+use crate::units::{P_ATM_PA, R_S_T, RHO_N, poly_variable};
+
+pub use airloop_model::flow::{Iso6358, Quartic};
 
 /// Options of the flow-sample extraction.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -147,50 +154,32 @@ pub const fn quartic_index(i: usize, k: usize) -> usize {
     d * (d + 1) / 2 + i
 }
 
-/// The data-driven flow function `Ψ(p_high, p_low)` (S38) with `Ψ(p, p) = 0` built in.
-#[derive(Debug, Clone, PartialEq)]
-pub struct QuarticFlow {
-    /// `[a00, a01, a10, a02, a11, a20, a03, a12, a21, a30, a04, a13, a22, a31, a40]`, kg/s, with
-    /// `x = (p_high − p_a)/1e5`, `y = (p_low − p_a)/1e5`.
-    pub coefficients: [f64; 15],
-}
-
-impl QuarticFlow {
-    /// `Ψ` in kg/s, clamped to ≥ 0 (S38 with the iso.md clamp).
-    pub fn eval(&self, p_high_pa: f64, p_low_pa: f64) -> f64 {
-        self.eval_raw(poly_variable(p_high_pa), poly_variable(p_low_pa))
-            .max(0.0)
-    }
-
-    fn eval_raw(&self, x: f64, y: f64) -> f64 {
-        let mut s = 0.0;
-        for d in 0..=4 {
-            for i in 0..=d {
-                s += self.coefficients[quartic_index(i, d - i)] * x.powi(i as i32) * y.powi((d - i) as i32);
-            }
-        }
-        s
-    }
-}
-
 /// The quartic fit with its quality and domain.
 #[derive(Debug, Clone, PartialEq)]
 pub struct QuarticFit {
-    /// The flow function.
-    pub model: QuarticFlow,
+    /// The flow function of S38, `Ψ(p, p) = 0` built in: coefficients
+    /// `[a00, a01, a10, a02, a11, a20, a03, a12, a21, a30, a04, a13, a22, a31, a40]`, kg/s, with
+    /// `x = (p_high − p_a)/1e5`, `y = (p_low − p_a)/1e5`, and the fitted box (gauge Pa) as the
+    /// domain outside which the model flags extrapolation.
+    pub model: Quartic,
     /// Quality on the samples (of the clamped model).
     pub quality: FitQuality,
-    /// The box of the data; evaluation outside it is extrapolation.
+    /// The box of the data, absolute Pa; evaluation outside it is extrapolation.
     pub domain: FlowDomain,
 }
 
 impl QuarticFit {
-    /// `Ψ` with a flag that is false outside the fitted domain (extrapolation, docs/model.md §5).
+    /// `Ψ` in kg/s from absolute pressures, as the simulator evaluates it (S38 with the
+    /// `Ψ(p, p) = 0` subtraction and the clamp at 0, docs/model.md §5).
+    pub fn eval(&self, p_high_pa: f64, p_low_pa: f64) -> f64 {
+        self.model.psi(p_high_pa - P_ATM_PA, p_low_pa - P_ATM_PA).q_kg_s
+    }
+
+    /// `Ψ` with a flag that is false outside the fitted domain (extrapolation, docs/model.md §5),
+    /// by the model's own domain rule.
     pub fn eval_checked(&self, p_high_pa: f64, p_low_pa: f64) -> (f64, bool) {
-        (
-            self.model.eval(p_high_pa, p_low_pa),
-            self.domain.contains(p_high_pa, p_low_pa),
-        )
+        let f = self.model.psi(p_high_pa - P_ATM_PA, p_low_pa - P_ATM_PA);
+        (f.q_kg_s, !f.out_of_domain)
     }
 }
 
@@ -226,54 +215,31 @@ pub fn fit_quartic(samples: &FlowSamples) -> Result<QuarticFit, FitError> {
             a[quartic_index(i, k + 1)] -= gik;
         }
     }
-    let model = QuarticFlow { coefficients: a };
-    Ok(QuarticFit {
-        quality: quality_of(samples, |ph, pl| model.eval(ph, pl)),
-        model,
-        domain: samples.domain(),
-    })
-}
-
-/// ISO 6358 parameters (iso.md).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Iso6358 {
-    /// Sonic conductance, m³/(s·Pa) at ANR (1 dm³/(s·bar) = 1e-8).
-    pub c_m3_per_s_pa: f64,
-    /// Critical pressure ratio.
-    pub b: f64,
-    /// Subsonic exponent.
-    pub m: f64,
-    /// Pressure ratio above which the flow falls linearly to zero.
-    pub r_lam: f64,
-}
-
-impl Iso6358 {
-    /// Mass flow from `p_high` to `p_low` (absolute Pa), kg/s; zero when `p_low ≥ p_high`.
-    pub fn mass_flow(&self, p_high_pa: f64, p_low_pa: f64) -> f64 {
-        if !(p_high_pa > p_low_pa) || p_high_pa <= 0.0 {
-            return 0.0;
-        }
-        self.c_m3_per_s_pa * RHO_N * p_high_pa * iso_shape(p_low_pa / p_high_pa, self.b, self.m, self.r_lam)
-    }
-}
-
-/// `Q/(C ρ_n p_high)` as a function of the pressure ratio `r` (iso.md).
-fn iso_shape(r: f64, b: f64, m: f64, r_lam: f64) -> f64 {
-    let sub = |r: f64| {
-        let s = (r - b) / (1.0 - b);
-        let u = (1.0 - s * s).max(0.0);
-        if m == 0.5 { u.sqrt() } else { u.powf(m) }
+    let domain = samples.domain();
+    let gauge = |r: (f64, f64)| [r.0 - P_ATM_PA, r.1 - P_ATM_PA];
+    let model = Quartic {
+        coefficients: a,
+        p_high_range_pa: gauge(domain.p_high_pa),
+        p_low_range_pa: gauge(domain.p_low_pa),
     };
-    if r <= b {
-        1.0
-    } else if r <= r_lam {
-        sub(r)
-    } else {
-        sub(r_lam) * (1.0 - r) / (1.0 - r_lam)
-    }
+    let quality = quality_of(samples, |ph, pl| model.psi(ph - P_ATM_PA, pl - P_ATM_PA).q_kg_s);
+    Ok(QuarticFit { model, quality, domain })
 }
 
-/// Partial derivatives of [`iso_shape`] with respect to `b` and `m`.
+/// `Q/(C ρ_n p_high)` as a function of the pressure ratio `r`: the model's law at unit
+/// conductance and unit upstream pressure.
+fn iso_shape(r: f64, b: f64, m: f64, r_lam: f64) -> f64 {
+    Iso6358 {
+        c_m3_per_s_pa: 1.0,
+        b,
+        m,
+        r_lam,
+    }
+    .mass_flow(1.0, r, 1.0)
+}
+
+/// [`iso_shape`] and its partial derivatives with respect to `b` and `m` (the derivatives are
+/// the fit's own; the value is the model's).
 fn iso_shape_grad(r: f64, b: f64, m: f64, r_lam: f64) -> (f64, f64, f64) {
     if r <= b {
         return (1.0, 0.0, 0.0);
@@ -288,7 +254,7 @@ fn iso_shape_grad(r: f64, b: f64, m: f64, r_lam: f64) -> (f64, f64, f64) {
     let um = u.powf(m);
     let ds_db = (rr - 1.0) / ((1.0 - b) * (1.0 - b));
     let du_db = -2.0 * s * ds_db;
-    (lin * um, lin * m * um / u * du_db, lin * um * u.ln())
+    (iso_shape(r, b, m, r_lam), lin * m * um / u * du_db, lin * um * u.ln())
 }
 
 /// How the subsonic exponent is treated in [`fit_iso6358`].
@@ -327,6 +293,14 @@ pub struct Iso6358Fit {
     pub quality: FitQuality,
     /// The box of the data.
     pub domain: FlowDomain,
+}
+
+impl Iso6358Fit {
+    /// Mass flow from `p_high` to `p_low` (absolute Pa), kg/s, by the model's law at the ANR
+    /// density of the default air.
+    pub fn eval(&self, p_high_pa: f64, p_low_pa: f64) -> f64 {
+        self.model.mass_flow(p_high_pa, p_low_pa, RHO_N)
+    }
 }
 
 /// Best `C` for fixed `(b, m)` (the model is linear in `C`) and the residual sum of squares.
@@ -443,7 +417,7 @@ pub fn fit_iso6358(samples: &FlowSamples, options: Iso6358Options) -> Result<Iso
         });
     }
     Ok(Iso6358Fit {
-        quality: quality_of(samples, |ph, pl| model.mass_flow(ph, pl)),
+        quality: quality_of(samples, |ph, pl| model.mass_flow(ph, pl, RHO_N)),
         model,
         domain: samples.domain(),
     })
@@ -455,7 +429,7 @@ fn sse(samples: &FlowSamples, model: &Iso6358) -> f64 {
         .iter()
         .zip(&samples.p_low_pa)
         .zip(&samples.mass_flow_kg_s)
-        .map(|((&ph, &pl), &q)| (q - model.mass_flow(ph, pl)).powi(2))
+        .map(|((&ph, &pl), &q)| (q - model.mass_flow(ph, pl, RHO_N)).powi(2))
         .sum()
 }
 
@@ -561,57 +535,71 @@ mod tests {
         }
     }
 
+    /// What the deleted copy of the ISO 6358 law guaranteed: the fit's evaluation is the
+    /// simulator's, bit for bit, over choked, subsonic and laminar ratios and both exponents.
     #[test]
-    fn iso_flow_is_continuous_at_b_and_at_the_laminar_bound() {
-        let law = Iso6358 {
-            c_m3_per_s_pa: 1.5e-9,
-            b: 0.3,
-            m: 0.5,
-            r_lam: 0.995,
+    fn fitted_iso6358_evaluates_as_the_simulator_does() {
+        let samples = FlowSamples {
+            p_high_pa: vec![3e5; 3],
+            p_low_pa: vec![1e5, 2e5, 2.5e5],
+            mass_flow_kg_s: vec![1e-4; 3],
         };
-        let p = 3e5;
-        for r in [0.3, 0.995] {
-            let a = law.mass_flow(p, p * (r - 1e-9));
-            let b = law.mass_flow(p, p * (r + 1e-9));
-            assert!((a - b).abs() < 1e-6 * law.mass_flow(p, 0.0));
-        }
-        assert_eq!(law.mass_flow(p, p), 0.0);
-    }
-}
-
-#[cfg(test)]
-mod cross_crate {
-    use super::QuarticFlow;
-
-    /// A fitted quartic handed to the simulator evaluates to the same Ψ there.
-    #[test]
-    fn fitted_quartic_evaluates_the_same_in_the_model_crate() {
-        // (x − y)·(c0 + c1·x + c2·y), the constrained form a fit produces, expanded into the
-        // 15-coefficient order [a00, a01, a10, a02, a11, a20, ...].
-        let (c0, c1, c2) = (2e-4, -3e-5, 4e-5);
-        let mut coefficients = [0.0; 15];
-        coefficients[2] = c0; // x
-        coefficients[1] = -c0; // y
-        coefficients[5] = c1; // x²
-        coefficients[4] = c2 - c1; // xy
-        coefficients[3] = -c2; // y²
-        let fit = QuarticFlow { coefficients };
-        let model = airloop_model::flow::Quartic {
-            coefficients,
-            p_high_range_pa: [0.0, 150e3],
-            p_low_range_pa: [0.0, 120e3],
-        };
-        let atm = 101_325.0;
-        for i in 0..15 {
-            for j in 0..=i {
-                let (ph, pl) = (atm + i as f64 * 10e3, atm + j as f64 * 8e3);
-                let (a, b) = (fit.eval(ph, pl), model.psi(ph - atm, pl - atm).q_kg_s);
-                assert!(
-                    (a - b).abs() <= 1e-15 + 1e-12 * a.abs(),
-                    "p_high {ph}, p_low {pl}: fit {a}, model {b}"
-                );
+        for m in [0.5, 0.7] {
+            let fit = Iso6358Fit {
+                model: Iso6358 {
+                    c_m3_per_s_pa: 1.5e-9,
+                    b: 0.3,
+                    m,
+                    r_lam: 0.995,
+                },
+                quality: quality_of(&samples, |_, _| 0.0),
+                domain: samples.domain(),
+            };
+            let law = airloop_model::FlowLaw::Iso6358(fit.model);
+            let air = airloop_model::Air::default();
+            for k in 0..=1000 {
+                let (ph, pl) = (3e5, 3e5 * k as f64 / 1000.0);
+                let sim = law.psi(ph, pl, air.rho_normal(), air.p_atm_pa).q_kg_s;
+                assert_eq!(fit.eval(ph, pl), sim, "m = {m}, r = {}", pl / ph);
             }
         }
-        assert!(fit.eval(atm + 100e3, atm + 20e3) > 0.0);
+    }
+}
+#[cfg(test)]
+mod cross_crate {
+    use super::{FlowSamples, fit_quartic};
+    use crate::units::P_ATM_PA;
+
+    /// A fitted quartic handed to the simulator evaluates to the same Ψ there: the fit's
+    /// evaluation is the model's `FlowLaw`, bit for bit, inside and outside the fitted box.
+    #[test]
+    fn fitted_quartic_evaluates_the_same_in_the_model_crate() {
+        // Samples of Ψ = (x − y)·(c0 + c1·x + c2·y), the constrained form a fit produces.
+        let (c0, c1, c2) = (2e-4, -3e-5, 4e-5);
+        let mut s = FlowSamples::default();
+        for i in 1..15 {
+            for j in 0..i {
+                let (ph, pl) = (P_ATM_PA + i as f64 * 10e3, P_ATM_PA + j as f64 * 8e3);
+                let (x, y) = ((ph - P_ATM_PA) / 1e5, (pl - P_ATM_PA) / 1e5);
+                s.p_high_pa.push(ph);
+                s.p_low_pa.push(pl);
+                s.mass_flow_kg_s.push((x - y) * (c0 + c1 * x + c2 * y));
+            }
+        }
+        let fit = fit_quartic(&s).unwrap();
+        let law = airloop_model::FlowLaw::Quartic(fit.model.clone());
+        let air = airloop_model::Air::default();
+        for i in 0..20 {
+            for j in 0..=i {
+                let (ph, pl) = (P_ATM_PA + i as f64 * 10e3, P_ATM_PA + j as f64 * 8e3);
+                let sim = law.psi(ph, pl, air.rho_normal(), air.p_atm_pa);
+                assert_eq!(fit.eval_checked(ph, pl), (sim.q_kg_s, !sim.out_of_domain));
+            }
+        }
+        // The fit recovers the polynomial it was given (a check that the comparison is not
+        // between two zeros).
+        let (x, y) = (1.0, 0.2);
+        let want = (x - y) * (c0 + c1 * x + c2 * y);
+        assert!((fit.eval(P_ATM_PA + 1e5, P_ATM_PA + 0.2e5) - want).abs() < 1e-12 * want);
     }
 }

@@ -86,7 +86,7 @@ pub use calibrate::{
 pub use derivative::{SavitzkyGolay, SgConfig};
 pub use error::{FitError, LogError};
 pub use flow::{
-    FlowDomain, FlowSampleOptions, FlowSamples, Iso6358, Iso6358Fit, Iso6358Options, QuarticFit, QuarticFlow,
+    FlowDomain, FlowSampleOptions, FlowSamples, Iso6358, Iso6358Fit, Iso6358Options, Quartic, QuarticFit,
     SubsonicExponent, fit_iso6358, fit_quartic, flow_samples, quartic_index,
 };
 pub use log::{

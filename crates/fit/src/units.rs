@@ -1,22 +1,15 @@
-//! Physical constants shared across airloop (docs/model.md §2) and unit conversions at the edges.
+//! Unit conversions at the edges (docs/model.md §2), over the physical constants of `airloop_model::air`.
 //!
 //! Inside the crate everything is SI with absolute pressure; logs and TOML snippets use gauge kPa,
 //! L/min (ANR) and the like, converted here in one place.
 
-/// Ambient (and ANR reference) pressure, Pa.
-pub const P_ATM_PA: f64 = 101_325.0;
-/// Isothermal gas temperature, K (assumption ii of the seed).
-pub const T_K: f64 = 293.15;
-/// Specific gas constant of air, J/(kg K).
-pub const R_S: f64 = 287.05;
-/// `R_s·T`, J/kg: the seed's ξ with Q taken as a mass flow (S35–S37).
-pub const R_S_T: f64 = R_S * T_K;
-/// Normal (ANR) density `p_a/(R_s T)`, kg/m³: a volumetric ANR flow q [m³/s] is the mass flow `RHO_N·q`.
-pub const RHO_N: f64 = P_ATM_PA / (R_S * T_K);
+// The physical constants live once, in `airloop_model::air`; re-exported under this crate's
+// names (R_S_T is the model's ξ) so a fit and the simulator can never disagree on them.
+pub use airloop_model::air::{P_ATM_PA, R_AIR as R_S, RHO_N, T_K, XI as R_S_T};
 /// 1 dm³/(s·bar) in m³/(s·Pa), the datasheet unit of the ISO 6358 sonic conductance.
 pub const DM3_PER_S_BAR: f64 = 1e-8;
-/// Pressure scale of the polynomial variables `x = (p − p_a)/1e5` (S38, iso.md).
-pub const POLY_PRESSURE_SCALE_PA: f64 = 1e5;
+/// Pressure scale of the polynomial variables `x = (p − p_a)/1e5` (S38): the model's.
+pub use airloop_model::flow::QUARTIC_P_SCALE_PA as POLY_PRESSURE_SCALE_PA;
 
 /// Gauge kPa → absolute Pa.
 pub fn gauge_kpa_to_abs_pa(p_kpa: f64) -> f64 {

@@ -22,27 +22,24 @@ pub struct ValveTiming {
 }
 
 impl ValveTiming {
+    /// The simulator's description of this timing (S40, S41).
+    pub fn to_model(&self) -> airloop_model::ValveTiming {
+        airloop_model::ValveTiming::Linear {
+            tau_on_s: self.tau_on_s,
+            tau_off_s: self.tau_off_s,
+        }
+    }
+
     /// Open degree `since_s` after the latest command change, which found the valve at `gamma_c`
     /// and set the command to `command_on` (S40 for ON→OFF, S41 for OFF→ON), clamped to [0, 1].
+    /// Evaluated by the model's valve law, so the fitted τ mean what the simulator does with them.
     pub fn open_degree_after_change(&self, gamma_c: f64, command_on: bool, since_s: f64) -> f64 {
-        let g = if command_on {
-            // S41: hold for Γ_c·τ_OFF, then rise at 1/τ_ON.
-            let hold = gamma_c * self.tau_off_s;
-            if since_s < hold {
-                gamma_c
-            } else {
-                gamma_c + (since_s - hold) / self.tau_on_s
-            }
-        } else {
-            // S40: hold for (1 − Γ_c)·τ_ON, then fall at 1/τ_OFF.
-            let hold = (1.0 - gamma_c) * self.tau_on_s;
-            if since_s < hold {
-                gamma_c
-            } else {
-                gamma_c - (since_s - hold) / self.tau_off_s
-            }
+        let state = airloop_model::ValveState {
+            command: command_on,
+            t_c_s: 0.0,
+            gamma_c,
         };
-        g.clamp(0.0, 1.0)
+        state.open_degree(&self.to_model(), since_s)
     }
 
     /// Open degree at `t_s` after a command history `(time, on)` sorted by time, starting closed
@@ -416,5 +413,27 @@ mod tests {
         assert_eq!(t.open_degree(&cmds, -1.0), 0.0);
         let pulse = [(0.0, true), (0.05, false)];
         assert_eq!(t.open_degree(&pulse, 0.3), t.pulse_open_degree(0.05, 0.3));
+    }
+
+    /// What the deleted copy of S40/S41 guaranteed: a fitted timing opens and closes the valve
+    /// exactly as the simulator's valve state does under the same commands.
+    #[test]
+    fn pulse_open_degree_is_the_simulators() {
+        let model = TIMING.to_model();
+        for pulse in [0.03, 0.05, 0.12, 0.2, 0.25] {
+            for k in 0..=800 {
+                let t = k as f64 * 1e-3;
+                let mut v = airloop_model::ValveState::default();
+                v.set_command(&model, 0.0, true);
+                if t >= pulse {
+                    v.set_command(&model, pulse, false);
+                }
+                assert_eq!(
+                    TIMING.pulse_open_degree(pulse, t),
+                    v.open_degree(&model, t),
+                    "Δt {pulse}, t {t}"
+                );
+            }
+        }
     }
 }

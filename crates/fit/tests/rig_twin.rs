@@ -131,7 +131,7 @@ fn iso_twin(noise_kpa: f64) {
         .iter()
         .zip(&samples.p_low_pa)
         .zip(&truth)
-        .map(|((&h, &l), y)| (q.model.eval(h, l) - y).powi(2))
+        .map(|((&h, &l), y)| (q.eval(h, l) - y).powi(2))
         .sum();
     let r2 = 1.0 - ss_res / ss_tot;
     eprintln!("rig flow σ={noise_kpa} kPa: quartic R² vs ISO truth {r2:.5}");

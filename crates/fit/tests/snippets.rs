@@ -4,9 +4,9 @@
 use airloop_fit::snippet::keys;
 use airloop_fit::{
     CurveFit, FitError, FitQuality, FlowDomain, FlowSamples, Iso6358, Iso6358Fit, Iso6358Options, LinearPumpFlow,
-    LinearPumpPower, OpenDegreeSamples, Polynomial, PumpFlowCurve, PumpPowerCurve, PumpSamples, QuarticFit,
-    QuarticFlow, SavitzkyGolay, SgConfig, TimingFitOptions, ValveTiming, ValveTimingFit, fit_iso6358, fit_pump_flow,
-    fit_quartic, fit_valve_timing, iso6358_snippet, pump_snippet, quartic_snippet, valve_snippet,
+    LinearPumpPower, OpenDegreeSamples, Polynomial, PumpFlowCurve, PumpPowerCurve, PumpSamples, Quartic, QuarticFit,
+    SavitzkyGolay, SgConfig, TimingFitOptions, ValveTiming, ValveTimingFit, fit_iso6358, fit_pump_flow, fit_quartic,
+    fit_valve_timing, iso6358_snippet, pump_snippet, quartic_snippet, valve_snippet,
 };
 
 const P_A: f64 = 101_325.0;
@@ -120,7 +120,11 @@ fn quartic_snippet_keeps_all_fifteen_coefficients_in_order() {
         *c = (i as f64 - 7.0) * 1.5e-4;
     }
     let fit = QuarticFit {
-        model: QuarticFlow { coefficients },
+        model: Quartic {
+            coefficients,
+            p_high_range_pa: [2e3, 200e3],
+            p_low_range_pa: [0.0, 120e3],
+        },
         quality: QUALITY,
         domain: domain(),
     };

@@ -163,12 +163,12 @@ fn quartic_fit_of_iso_tests_vanishes_on_the_diagonal_and_tracks_the_law() {
     assert!(fit.quality.rms < 0.04 * q_max);
     for p in [P_A, P_A + 50e3, P_A + 133e3] {
         // Zero up to the round-off of the expanded 15-coefficient form.
-        assert!(fit.model.eval(p, p) < 1e-12 * q_max);
+        assert!(fit.eval(p, p) < 1e-12 * q_max);
     }
     // Away from the diagonal the quartic is within 5 % of the peak flow of the true law.
     for &(hi, lo) in &[(150e3, 0.0), (200e3, 60e3), (180e3, 120e3), (100e3, 50e3)] {
         let (hi, lo) = (P_A + hi, P_A + lo);
-        let err = (fit.model.eval(hi, lo) - iso_flow(C_TRUE, B_TRUE, hi, lo)).abs();
+        let err = (fit.eval(hi, lo) - iso_flow(C_TRUE, B_TRUE, hi, lo)).abs();
         eprintln!("  ({hi}, {lo}): err/Qmax {:.4}", err / q_max);
         assert!(err < 0.05 * q_max, "({hi}, {lo}): {err}");
     }
@@ -192,7 +192,7 @@ fn quartic_twin_recovers_a_quartic_flow_function() {
         for &(hi, lo) in &[(150e3, 0.0), (200e3, 60e3), (180e3, 120e3), (100e3, 50e3), (40e3, 10e3)] {
             let (hi, lo) = (P_A + hi, P_A + lo);
             let truth = quartic_truth(hi, lo);
-            worst = worst.max(((fit.model.eval(hi, lo) - truth) / truth).abs());
+            worst = worst.max(((fit.eval(hi, lo) - truth) / truth).abs());
         }
         eprintln!(
             "quartic twin σ={sigma}: worst rel err {worst:.2e}, R² {:.8}",

@@ -8,6 +8,11 @@ pub const P_ATM_PA: f64 = 101_325.0;
 pub const T_K: f64 = 293.15;
 /// Specific gas constant of dry air, J/(kg·K).
 pub const R_AIR: f64 = 287.05;
+/// `ξ = R_s·T` of the default air, J/kg: S11's factor when `Q` is a mass flow (docs/model.md §2).
+pub const XI: f64 = R_AIR * T_K;
+/// Density at ANR normal conditions (20 °C, 101.325 kPa), kg/m³: a volumetric ANR flow `q`
+/// (m³/s) is the mass flow `RHO_N·q`. [`Air::rho_normal`] of the default air.
+pub const RHO_N: f64 = P_ATM_PA / (R_AIR * T_K);
 
 /// Ambient conditions and gas constant.
 ///
@@ -74,6 +79,8 @@ mod tests {
     fn normal_density_is_that_of_dry_air_at_20_c() {
         let a = Air::default();
         assert!((a.rho_normal() - 1.20412).abs() < 1e-4);
+        assert_eq!(a.rho_normal(), RHO_N);
+        assert_eq!(a.xi(), XI);
         // One litre at atmosphere holds rho_n · 1 L of air.
         assert!((a.mass(P_ATM_PA, 1e-3) - a.rho_normal() * 1e-3).abs() < 1e-12);
     }

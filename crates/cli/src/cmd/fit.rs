@@ -7,7 +7,7 @@
 
 use std::path::{Path, PathBuf};
 
-use airloop_fit::units::{DM3_PER_S_BAR, abs_pa_to_gauge_kpa, kg_s_to_l_min_anr};
+use airloop_fit::units::{DM3_PER_S_BAR, RHO_N, abs_pa_to_gauge_kpa, kg_s_to_l_min_anr};
 use airloop_fit::{
     CurveFit, FitQuality, FlowDomain, FlowSampleOptions, FlowSamples, FlowTest, Iso6358, Iso6358Fit, Iso6358Options,
     LogLimits, OpenDegreeOptions, Polynomial, PumpFitOptions, PumpFlowCurve, PumpPowerCurve, QuarticFit,
@@ -597,10 +597,10 @@ fn flow_figure(
         };
         series.push(Series::dots(&label, c, pts(&|_, _, q| q)));
         if let Some(f) = iso {
-            series.push(Series::line("", c, pts(&|h, l, _| f.model.mass_flow(h, l))));
+            series.push(Series::line("", c, pts(&|h, l, _| f.eval(h, l))));
         }
         if let Some(f) = quartic {
-            series.push(Series::dashed("", c, pts(&|h, l, _| f.model.eval(h, l))));
+            series.push(Series::dashed("", c, pts(&|h, l, _| f.eval(h, l))));
         }
     }
     let mut title = String::from("Ψ samples (dots)");
@@ -652,7 +652,7 @@ fn valve(a: &FitValveArgs, json_out: bool) -> Result<()> {
     let samples = open_degree_samples(
         &pulses,
         a.tank_volume,
-        |h, l| law.mass_flow(h, l),
+        |h, l| law.mass_flow(h, l, RHO_N),
         OpenDegreeOptions::default(),
     )
     .map_err(|e| io_err(&a.log, e))?;
