@@ -33,6 +33,11 @@ pub const FLOW_MAX_DURATION_S: f64 = 3600.0;
 /// Length of a valve pulse test record, s (command ON at 0, OFF at Δt).
 pub const VALVE_RECORD_S: f64 = 1.0;
 
+/// Default bound on the samples one rig log may hold (all its tests together): 2 million
+/// samples is 33 min at 1 kHz, far beyond any bench procedure of the seed (a pump test is a
+/// minute), and keeps the record and the CSV text of a log within a few hundred MB.
+pub const DEFAULT_MAX_SAMPLES: usize = 2_000_000;
+
 /// Length of one engine run in a flow test, s; runs are chained until the tanks equalize.
 const FLOW_CHUNK_S: f64 = 40.0;
 
@@ -60,6 +65,21 @@ pub enum RigError {
         difference_kpa: f64,
         /// Simulated time, s.
         duration_s: f64,
+    },
+    /// The log would hold more samples than allowed: the work is refused before it starts
+    /// (or, for flow tests whose length is not known in advance, when the bound is reached).
+    #[error(
+        "{what} would log {samples:.3e} samples at {rate_hz} Hz, above the limit of {max_samples} samples; shorten it or raise the limit"
+    )]
+    TooManySamples {
+        /// What is too long (e.g. "a pump test of 1e5 s").
+        what: String,
+        /// Samples it would log (at least).
+        samples: f64,
+        /// The sample rate, Hz.
+        rate_hz: f64,
+        /// The bound.
+        max_samples: usize,
     },
     /// The engine refused or failed the run.
     #[error("engine: {0}")]
@@ -206,6 +226,20 @@ fn check_noise(noise_kpa: f64) -> Result<(), RigError> {
     )
 }
 
+/// Refuses a log of `seconds` at [`SAMPLE_HZ`] above `max_samples`, before any work is done.
+fn check_samples(what: impl FnOnce() -> String, seconds: f64, max_samples: usize) -> Result<(), RigError> {
+    let samples = seconds * SAMPLE_HZ;
+    if samples > max_samples as f64 {
+        return Err(RigError::TooManySamples {
+            what: what(),
+            samples,
+            rate_hz: SAMPLE_HZ,
+            max_samples,
+        });
+    }
+    Ok(())
+}
+
 fn check_volume(name: &'static str, v: f64) -> Result<(), RigError> {
     check(name, v, v > 0.0 && v.is_finite(), "> 0 m³, finite")
 }
@@ -241,12 +275,15 @@ fn gauge_kpa(air: &Air, p_abs_pa: f64) -> f64 {
 
 /// Pump characterization (S35): a rigid tank of `tank_volume_m3` starts at the atmosphere and is
 /// filled by `pump` (drawing from the atmosphere) for `duration_s`. Log `t_s,p_tank_kpa,power_w`.
+/// At most `max_samples` samples ([`DEFAULT_MAX_SAMPLES`]): a longer test is refused before it
+/// is simulated.
 pub fn pump_test(
     pump: &Pump,
     tank_volume_m3: f64,
     duration_s: f64,
     noise_kpa: f64,
     seed: u64,
+    max_samples: usize,
 ) -> Result<RigLog<PumpTruth>, RigError> {
     check_volume("tank_volume_m3", tank_volume_m3)?;
     check(
@@ -255,6 +292,7 @@ pub fn pump_test(
         duration_s > 0.0 && duration_s.is_finite(),
         "> 0 s, finite",
     )?;
+    check_samples(|| format!("a pump test of {duration_s} s"), duration_s, max_samples)?;
     check_noise(noise_kpa)?;
     let air = Air::default();
     let pump = Pump {
@@ -289,17 +327,20 @@ pub fn pump_test(
 /// fully open from t = 0: the seed records with the valve fully open) into a downstream held at
 /// `p_low` — the atmosphere for `p_low = 0`, else a [`FLOW_LOW_TANK_M3`] rigid tank — until
 /// `p_high − p_low < 2 kPa`. One CSV `test,t_s,p_high_kpa,p_low_kpa`, tests labelled `low<k>kPa`.
+/// The length of a test is known only once it equalizes, so the `max_samples` bound is checked
+/// as the log grows, one engine run ([`FLOW_CHUNK_S`] s) at a time.
 pub fn flow_test(
     law: &FlowLaw,
     v_high_m3: f64,
     p_low_gauge_kpa_list: &[f64],
     noise_kpa: f64,
     seed: u64,
+    max_samples: usize,
 ) -> Result<RigLog<FlowTruth>, RigError> {
     check_volume("v_high_m3", v_high_m3)?;
     check_noise(noise_kpa)?;
     check(
-        "p_low_gauge_kpa_list.len()",
+        "number of p_low pressures",
         p_low_gauge_kpa_list.len() as f64,
         !p_low_gauge_kpa_list.is_empty(),
         "at least one downstream pressure",
@@ -316,6 +357,7 @@ pub fn flow_test(
     let mut noise = SensorNoise::new(seed, noise_kpa);
     let mut csv = String::from("test,t_s,p_high_kpa,p_low_kpa\n");
     let mut tests = Vec::with_capacity(p_low_gauge_kpa_list.len());
+    let mut rows = 0usize;
     for &p_low_kpa in p_low_gauge_kpa_list {
         let p_low = air.p_atm_pa + p_low_kpa * 1e3;
         let p_start = air.p_atm_pa + (p_low_kpa * 1e3 + FLOW_START_MARGIN_PA).max(FLOW_START_GAUGE_PA);
@@ -353,6 +395,11 @@ pub fn flow_test(
                 }],
                 pumps: vec![],
             };
+            check_samples(
+                || format!("the flow tests up to p_low = {p_low_kpa} kPa"),
+                rows as f64 / SAMPLE_HZ + FLOW_CHUNK_S,
+                max_samples,
+            )?;
             let trace = run(&net, &mut Pulse { off_s: None }, FLOW_CHUNK_S)?;
             for k in 0..trace.len() {
                 let t = offset + trace.t_s[k];
@@ -365,6 +412,7 @@ pub fn flow_test(
                 let h = gauge_kpa(&air, hi) + noise.sample();
                 let l = gauge_kpa(&air, lo) + noise.sample();
                 let _ = writeln!(csv, "{label},{t:.3},{h:.6},{l:.6}");
+                rows += 1;
                 if hi - lo < FLOW_STOP_DIFFERENCE_PA {
                     break 'test;
                 }
@@ -392,7 +440,9 @@ pub fn flow_test(
 /// Valve timing characterization (S39–S41): per pulse length Δt, a rigid tank of `tank_volume_m3`
 /// at `p0_gauge_kpa` vents to the atmosphere through a valve of full-open law `law` and `timing`,
 /// commanded ON at t = 0 and OFF at Δt, recorded until [`VALVE_RECORD_S`]. One CSV
-/// `test,pulse_s,t_s,p_tank_kpa`, tests labelled `pulse<k>`.
+/// `test,pulse_s,t_s,p_tank_kpa`, tests labelled `pulse<k>`. At most `max_samples` samples in
+/// all (one [`VALVE_RECORD_S`] record per pulse), refused before any is simulated.
+#[allow(clippy::too_many_arguments)] // each is one physical input of the bench procedure
 pub fn valve_test(
     law: &FlowLaw,
     timing: ValveTiming,
@@ -401,6 +451,7 @@ pub fn valve_test(
     pulse_lengths_s: &[f64],
     noise_kpa: f64,
     seed: u64,
+    max_samples: usize,
 ) -> Result<RigLog<ValveTruth>, RigError> {
     check_volume("tank_volume_m3", tank_volume_m3)?;
     check_noise(noise_kpa)?;
@@ -411,7 +462,7 @@ pub fn valve_test(
         "> 0 kPa gauge, finite (the tank vents to the atmosphere)",
     )?;
     check(
-        "pulse_lengths_s.len()",
+        "number of pulses",
         pulse_lengths_s.len() as f64,
         !pulse_lengths_s.is_empty(),
         "at least one pulse",
@@ -424,6 +475,11 @@ pub fn valve_test(
             "> 0 s and shorter than the 1 s record",
         )?;
     }
+    check_samples(
+        || format!("{} pulse tests of {VALVE_RECORD_S} s", pulse_lengths_s.len()),
+        pulse_lengths_s.len() as f64 * VALVE_RECORD_S,
+        max_samples,
+    )?;
     let air = Air::default();
     let net = Network {
         air,

@@ -2,7 +2,8 @@
 //! `airloop-engine`, the fits read the logs back and must recover the truth. The engine and the
 //! fits share no formula, so a pass checks both.
 
-use airloop_fit::rig::{flow_test, pump_test, valve_test};
+use airloop_fit::RigError;
+use airloop_fit::rig::{DEFAULT_MAX_SAMPLES, flow_test, pump_test, valve_test};
 use airloop_fit::units::{P_ATM_PA, RHO_N};
 use airloop_fit::{
     FlowSampleOptions, Iso6358Options, LogLimits, OpenDegreeOptions, PumpFitOptions, TimingFitOptions, fit_iso6358,
@@ -40,7 +41,7 @@ fn reference_pump() -> Pump {
 }
 
 fn pump_twin(noise_kpa: f64) {
-    let rig = pump_test(&reference_pump(), 1e-3, 60.0, noise_kpa, 1).unwrap();
+    let rig = pump_test(&reference_pump(), 1e-3, 60.0, noise_kpa, 1, DEFAULT_MAX_SAMPLES).unwrap();
     let log = read_pump_log(rig.csv.as_bytes(), LogLimits::default()).unwrap();
     assert_eq!(log.t_s.len(), 60_001, "1 kHz for 60 s, both ends");
     let (_, fit) = fit_pump_log(&log, rig.truth.tank_volume_m3, PumpFitOptions::default()).unwrap();
@@ -86,7 +87,15 @@ fn iso_truth() -> Iso6358 {
 
 fn flow_rig_samples(noise_kpa: f64) -> airloop_fit::FlowSamples {
     let p_lows: Vec<f64> = (0..=12).map(|k| 10.0 * k as f64).collect();
-    let rig = flow_test(&FlowLaw::Iso6358(iso_truth()), V_HIGH, &p_lows, noise_kpa, 2).unwrap();
+    let rig = flow_test(
+        &FlowLaw::Iso6358(iso_truth()),
+        V_HIGH,
+        &p_lows,
+        noise_kpa,
+        2,
+        DEFAULT_MAX_SAMPLES,
+    )
+    .unwrap();
     let tests = read_flow_log(rig.csv.as_bytes(), LogLimits::default()).unwrap();
     assert_eq!(tests.len(), 13);
     for (t, &(lo, hi0)) in tests.iter().zip(&rig.truth.tests_gauge_kpa) {
@@ -159,7 +168,7 @@ fn valve_twin(noise_kpa: f64) {
         tau_off_s: TAU_OFF,
     };
     let pulses = [0.05, 0.10, 0.15, 0.20, 0.25];
-    let rig = valve_test(&law, timing, 1e-3, 60.0, &pulses, noise_kpa, 3).unwrap();
+    let rig = valve_test(&law, timing, 1e-3, 60.0, &pulses, noise_kpa, 3, DEFAULT_MAX_SAMPLES).unwrap();
     let tests = read_valve_pulse_log(rig.csv.as_bytes(), None, LogLimits::default()).unwrap();
     assert_eq!(tests.iter().map(|t| t.pulse_s).collect::<Vec<_>>(), pulses);
     let psi = |h: f64, l: f64| law.psi(h, l, RHO_N, P_ATM_PA).q_kg_s;
@@ -187,14 +196,65 @@ fn engine_rig_valve_test_recovers_tau_on_and_tau_off_through_noise() {
 #[test]
 fn rig_rejects_bad_setups_with_the_parameter_named() {
     let law = FlowLaw::Iso6358(iso_truth());
-    let e = pump_test(&reference_pump(), -1.0, 1.0, 0.0, 0).unwrap_err().to_string();
-    assert!(e.contains("tank_volume_m3"), "{e}");
-    let e = flow_test(&law, V_HIGH, &[], 0.0, 0).unwrap_err().to_string();
-    assert!(e.contains("p_low"), "{e}");
-    let e = flow_test(&law, V_HIGH, &[10.0], f64::NAN, 0).unwrap_err().to_string();
-    assert!(e.contains("noise_kpa"), "{e}");
-    let e = valve_test(&law, ValveTiming::Ideal, 1e-3, 60.0, &[1.5], 0.0, 0)
+    let e = pump_test(&reference_pump(), -1.0, 1.0, 0.0, 0, DEFAULT_MAX_SAMPLES)
         .unwrap_err()
         .to_string();
+    assert!(e.contains("tank_volume_m3"), "{e}");
+    let e = flow_test(&law, V_HIGH, &[], 0.0, 0, DEFAULT_MAX_SAMPLES)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("p_low"), "{e}");
+    let e = flow_test(&law, V_HIGH, &[10.0], f64::NAN, 0, DEFAULT_MAX_SAMPLES)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("noise_kpa"), "{e}");
+    let e = valve_test(
+        &law,
+        ValveTiming::Ideal,
+        1e-3,
+        60.0,
+        &[1.5],
+        0.0,
+        0,
+        DEFAULT_MAX_SAMPLES,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("pulse_length_s"), "{e}");
+}
+
+/// D4 of the robustness report: `rig pump --duration 1e5s` simulated and stored 1e8 samples and
+/// aborted near 2.9 GB. The bound is checked before the engine runs: the call returns at once.
+#[test]
+fn a_rig_log_longer_than_the_sample_bound_is_refused_before_it_is_simulated() {
+    let started = std::time::Instant::now();
+    let e = pump_test(&reference_pump(), 1e-3, 1e5, 0.0, 0, DEFAULT_MAX_SAMPLES).unwrap_err();
+    let RigError::TooManySamples {
+        samples, max_samples, ..
+    } = &e
+    else {
+        panic!("{e}");
+    };
+    assert_eq!((*samples, *max_samples), (1e8, DEFAULT_MAX_SAMPLES));
+    let text = e.to_string();
+    assert!(text.contains("1e5 s") || text.contains("100000 s"), "{text}");
+    assert!(text.contains("limit of 2000000 samples"), "{text}");
+    assert!(started.elapsed().as_secs_f64() < 1.0);
+    // Exactly at the bound is allowed: 60 s at 1 kHz is 60 000 samples.
+    assert!(pump_test(&reference_pump(), 1e-3, 60.0, 0.0, 0, 60_000).is_ok());
+    assert!(matches!(
+        pump_test(&reference_pump(), 1e-3, 60.0, 0.0, 0, 59_999),
+        Err(RigError::TooManySamples { .. })
+    ));
+    // Pulse tests: one 1 s record each.
+    let law = FlowLaw::Iso6358(iso_truth());
+    let timing = ValveTiming::Linear {
+        tau_on_s: 0.2,
+        tau_off_s: 0.2,
+    };
+    let e = valve_test(&law, timing, 1e-3, 60.0, &[0.1; 3], 0.0, 0, 2_999).unwrap_err();
+    assert!(matches!(e, RigError::TooManySamples { .. }), "{e}");
+    // Flow tests, whose length is known only as they run, stop at the bound.
+    let e = flow_test(&law, V_HIGH, &[0.0], 0.0, 0, 10_000).unwrap_err();
+    assert!(matches!(e, RigError::TooManySamples { .. }), "{e}");
 }

@@ -9,7 +9,8 @@
 
 use std::path::PathBuf;
 
-use airloop_fit::rig::{flow_test, pump_test, valve_test};
+use airloop_fit::RigError;
+use airloop_fit::rig::{DEFAULT_MAX_SAMPLES, flow_test, pump_test, valve_test};
 use airloop_fit::units::{DM3_PER_S_BAR, RHO_N, kg_s_to_l_min_anr};
 use airloop_model::flow::Iso6358;
 use airloop_model::{Curve, FlowLaw, InletModel, Port, Pump, ValveTiming};
@@ -65,6 +66,10 @@ pub struct RigCommon {
     /// The log to write (.csv)
     #[arg(long, value_name = "LOG.csv")]
     pub out: PathBuf,
+    /// Most samples the log may hold (all tests, at 1 kHz); a longer procedure is refused
+    /// before it is simulated
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_SAMPLES)]
+    pub max_samples: usize,
 }
 
 /// The valve's full-open ISO 6358 law.
@@ -179,6 +184,9 @@ fn power_slope(text: &str) -> std::result::Result<f64, String> {
 #[derive(Clone, Debug, PartialEq)]
 pub struct DurationSet(pub Vec<f64>);
 
+/// Most pulse lengths in one `--pulses` set.
+const MAX_PULSES: usize = 1000;
+
 /// Durations: a range `LO..HI:STEP` (HI included when the steps land on it) or a comma list.
 fn duration_set(text: &str) -> std::result::Result<DurationSet, String> {
     if let Some((lo, rest)) = text.split_once("..") {
@@ -189,10 +197,18 @@ fn duration_set(text: &str) -> std::result::Result<DurationSet, String> {
         if hi < lo {
             return Err(format!("range '{text}': the end is below the start"));
         }
-        let n = ((hi - lo) / step + 1e-9).floor() as usize + 1;
-        if n > 1000 {
-            return Err(format!("range '{text}' has {n} pulses; at most 1000 are allowed"));
+        if !(step > 0.0) {
+            return Err(format!("range '{text}': the step must be positive"));
         }
+        // Counted in floating point and bounded before the conversion: a step of 1e-300 s
+        // would make the count overflow `usize` and wrap to zero pulses.
+        let n = ((hi - lo) / step + 1e-9).floor() + 1.0;
+        if !(n <= MAX_PULSES as f64) {
+            return Err(format!(
+                "range '{text}' has {n:.3e} pulses; at most {MAX_PULSES} are allowed (a larger step gives fewer)"
+            ));
+        }
+        let n = n as usize;
         // Rounded to the microsecond so 0.15 is written 0.15, not 0.15000000000000002.
         return Ok(DurationSet(
             (0..n).map(|i| ((lo + i as f64 * step) * 1e6).round() / 1e6).collect(),
@@ -240,8 +256,11 @@ pub fn run(args: &RigArgs, json: bool) -> Result<()> {
     }
 }
 
-fn rig_err(e: airloop_fit::RigError) -> super::CliError {
-    format!("rig: {e}").into()
+fn rig_err(e: RigError) -> super::CliError {
+    match e {
+        RigError::TooManySamples { .. } => format!("rig: {e} with --max-samples N").into(),
+        e => format!("rig: {e}").into(),
+    }
 }
 
 fn pump(a: &RigPumpArgs, json_out: bool) -> Result<()> {
@@ -259,7 +278,15 @@ fn pump(a: &RigPumpArgs, json_out: bool) -> Result<()> {
         },
         inlet_model: InletModel::DensityAndRise,
     };
-    let rig = pump_test(&pump, a.tank_volume, a.duration, a.common.noise * 1e-3, a.common.seed).map_err(rig_err)?;
+    let rig = pump_test(
+        &pump,
+        a.tank_volume,
+        a.duration,
+        a.common.noise * 1e-3,
+        a.common.seed,
+        a.common.max_samples,
+    )
+    .map_err(rig_err)?;
     let free = kg_s_to_l_min_anr(a.free_flow);
     let truth = json!({
         "free_flow_l_min": free,
@@ -291,6 +318,7 @@ fn flow(a: &RigFlowArgs, json_out: bool) -> Result<()> {
         &p_low_kpa,
         a.common.noise * 1e-3,
         a.common.seed,
+        a.common.max_samples,
     )
     .map_err(rig_err)?;
     let tests: Vec<Value> = rig
@@ -335,6 +363,7 @@ fn valve(a: &RigValveArgs, json_out: bool) -> Result<()> {
         &a.pulses.0,
         a.common.noise * 1e-3,
         a.common.seed,
+        a.common.max_samples,
     )
     .map_err(rig_err)?;
     let truth = json!({
@@ -372,5 +401,16 @@ mod tests {
         assert_eq!(duration_set("50ms,0.1s").unwrap().0, vec![0.05, 0.1]);
         assert!(duration_set("0.05s..0.25s").unwrap_err().contains("needs a step"));
         assert!(duration_set("0.3s..0.1s:0.1s").unwrap_err().contains("below"));
+    }
+
+    /// U6b of the robustness report: a step of 1e-300 s overflowed the pulse count to zero and
+    /// the rig then said "pulse_lengths_s.len() = 0". Now the range is refused, with its count.
+    #[test]
+    fn a_pulse_range_with_a_vanishing_step_is_refused_with_its_count() {
+        let e = duration_set("0.05s..0.25s:1e-300s").unwrap_err();
+        assert!(e.contains("0.05s..0.25s:1e-300s") && e.contains("at most 1000"), "{e}");
+        assert!(e.contains("e299") || e.contains("e+299"), "{e}");
+        assert!(duration_set("0.05s..0.25s:0s").unwrap_err().contains("positive"));
+        assert_eq!(duration_set("0.1s..0.1s:1e-300s").unwrap().0, vec![0.1]);
     }
 }
