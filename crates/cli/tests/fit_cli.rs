@@ -225,6 +225,16 @@ fn bad_arguments_are_errors_that_name_the_argument() {
     fails_naming(&o, &["--tank-volume", "unit is missing"]);
     let o = airloop(&d, &["rig", "valve", "--pulses", "0.05s..0.25s", "--out", "v.csv"]);
     fails_naming(&o, &["--pulses", "needs a step"]);
+    // U6b: a vanishing step overflowed the pulse count to 0 pulses.
+    let o = airloop(
+        &d,
+        &["rig", "valve", "--pulses", "0.05s..0.25s:1e-300s", "--out", "v.csv"],
+    );
+    fails_naming(&o, &["--pulses", "1e-300s", "at most 1000"]);
+    // D4: a 1e5 s pump test is refused before it is simulated (it aborted near 2.9 GB).
+    let o = airloop(&d, &["rig", "pump", "--duration", "1e5s", "--out", "p.csv"]);
+    fails_naming(&o, &["100000 s", "limit of 2000000 samples", "--max-samples"]);
+    assert!(!d.join("p.csv").exists());
     let o = airloop(&d, &["fit", "pump", "missing.csv", "--tank-volume", "1L"]);
     fails_naming(&o, &["missing.csv"]);
     let o = airloop(
@@ -306,5 +316,39 @@ fn calibrate_on_a_run_trace_recovers_the_systems_pump_free_flow_within_two_perce
             "pump_free_flow",
         ],
     );
-    fails_naming(&o, &["row 50", "p_c1_kpa"]);
+    // Read by `analyze`'s log reader: its wording, "line" (header = line 1).
+    fails_naming(&o, &["line 50", "p_c1_kpa"]);
+}
+
+/// S8 and D1 of the robustness report. S8: a log with a 100 s gap after 20 ms of samples was
+/// accepted and fitted; `analyze` and `fit` refuse gaps, and now `calibrate` reads the log with
+/// `analyze`'s reader, so the same rule refuses it, naming the line. D1: a gap-free log whose
+/// last time is 1e6 s made every simulation record 1e9 samples (abort near 2.9 GB); the record
+/// length is bounded before any simulation, and the error names the limit and the flag.
+#[test]
+fn calibrate_refuses_a_gap_and_a_log_too_long_to_simulate() {
+    let d = scratch("fit-cli", "calibrate-bounds");
+    let mut gap = String::from("t_s,p_tank_kpa\n");
+    for i in 0..20 {
+        gap += &format!("{},125.0\n", i as f64 * 1e-3);
+    }
+    gap += "100,125.0\n";
+    std::fs::write(d.join("gap.csv"), gap).unwrap();
+    let args = |log: &'static str| ["calibrate", "double_bellows", "--log", log, "--free", "pump_free_flow"];
+    let o = airloop(&d, &args("gap.csv"));
+    fails_naming(&o, &["gap.csv", "line 22", "gap", "t_s"]);
+
+    let mut long = String::from("t_s,p_tank_kpa\n");
+    for i in 0..21 {
+        long += &format!("{},125.0\n", i as f64 * 5e4);
+    }
+    std::fs::write(d.join("long.csv"), long).unwrap();
+    let started = std::time::Instant::now();
+    let o = airloop(&d, &args("long.csv"));
+    fails_naming(&o, &["1000000 s", "limit of 2000000", "--max-samples"]);
+    assert!(
+        started.elapsed().as_secs_f64() < 20.0,
+        "refused only after {:?}",
+        started.elapsed()
+    );
 }

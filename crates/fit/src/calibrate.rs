@@ -130,7 +130,16 @@ pub struct CalibrateOptions {
     pub f_tol: f64,
     /// Starting damping λ.
     pub lambda0: f64,
+    /// Most samples one simulation may record (`record_hz` × the last measured time): every
+    /// residual evaluation stores a dense trace that long, so a longer one is refused before
+    /// any simulation (default [`DEFAULT_MAX_RECORD_SAMPLES`]).
+    pub max_record_samples: usize,
 }
+
+/// Default bound on the samples of one calibration run's record: 2 million is 33 min at 1 kHz,
+/// beyond what a calibration can fit (see the module docs: fit a short window), and keeps each
+/// record of a network with a dozen nodes within a few hundred MB.
+pub const DEFAULT_MAX_RECORD_SAMPLES: usize = 2_000_000;
 
 impl Default for CalibrateOptions {
     fn default() -> Self {
@@ -146,6 +155,7 @@ impl Default for CalibrateOptions {
             x_tol: 1e-6,
             f_tol: 1e-10,
             lambda0: 1e-3,
+            max_record_samples: DEFAULT_MAX_RECORD_SAMPLES,
         }
     }
 }
@@ -261,6 +271,20 @@ pub enum CalibrateError {
         value: f64,
         /// What is allowed.
         allowed: &'static str,
+    },
+    /// The simulation would record more samples than allowed (refused before it starts).
+    #[error(
+        "simulating up to the last measured time {t_last_s} s at {record_hz} Hz would record {samples:.3e} samples, above the limit of {max_samples}; fit a shorter window of the log or raise the limit"
+    )]
+    TooLong {
+        /// Last measured time, s.
+        t_last_s: f64,
+        /// Record rate, Hz.
+        record_hz: f64,
+        /// Samples it would record.
+        samples: f64,
+        /// The bound ([`CalibrateOptions::max_record_samples`]).
+        max_samples: usize,
     },
     /// A parameter the measured pressures do not depend on.
     #[error("{param} does not affect the measured pressures (zero sensitivity): it cannot be fitted from this trace")]
@@ -381,6 +405,32 @@ fn apply(net: &mut Network, slot: Slot, start: f64, value: f64) {
             }
         }
     }
+}
+
+/// The current value (SI) of `param` in `net`: the value a calibration would start from.
+pub fn param_value(net: &Network, param: &FreeParam) -> Result<f64, CalibrateError> {
+    locate(net, param).map(|(_, v)| v)
+}
+
+/// Sets `param` of `net` to `value` (SI), as the calibration does at every step: a separate
+/// ISO 6358 reverse law keeps its ratio to the forward `C`, and `τ_OFF` its ratio to `τ_ON`.
+/// A value that is not positive and finite is refused (the fit works in `ln x`).
+pub fn set_param(net: &mut Network, param: &FreeParam, value: f64) -> Result<(), CalibrateError> {
+    let (slot, current) = locate(net, param)?;
+    if !(value > 0.0 && value.is_finite()) {
+        return Err(CalibrateError::NonPositiveStart {
+            param: param.clone(),
+            value,
+        });
+    }
+    if !(current > 0.0 && current.is_finite()) {
+        return Err(CalibrateError::NonPositiveStart {
+            param: param.clone(),
+            value: current,
+        });
+    }
+    apply(net, slot, current, value);
+    Ok(())
 }
 
 fn check_trace(net: &Network, m: &MeasuredTrace) -> Result<Vec<usize>, CalibrateError> {
@@ -562,6 +612,15 @@ pub fn calibrate<C: Controller>(
         });
     }
     let t_last = *measured.t_s.last().unwrap_or(&0.0);
+    let samples = (t_last * options.record_hz).ceil() + 2.0;
+    if samples > options.max_record_samples as f64 {
+        return Err(CalibrateError::TooLong {
+            t_last_s: t_last,
+            record_hz: options.record_hz,
+            samples,
+            max_samples: options.max_record_samples,
+        });
+    }
     let sim = Options {
         // One record interval past the last measured time, so interpolation never extrapolates.
         duration_s: t_last + 1.0 / options.record_hz,

@@ -22,6 +22,15 @@ pub enum LogError {
         /// What the CSV reader said.
         message: String,
     },
+    /// The file does not end in a line break: its last line may have been cut inside a cell
+    /// (`8.` of `8.72886`), which would still parse as a number.
+    #[error(
+        "row {row}: the file ends inside this line (no line break after it), so the line may have been cut inside a cell by an interrupted write; if the line is complete, end the file with a newline"
+    )]
+    Truncated {
+        /// Line in the file of the last, unterminated row.
+        row: u64,
+    },
     /// A required column is absent.
     #[error("missing column `{column}`; found columns [{found}]; this log needs [{expected}]")]
     MissingColumn {

@@ -38,7 +38,8 @@
 //! negative power; a non-positive pulse length; time not strictly increasing within a test
 //! (unsorted or duplicate); a time step above 5× the test's median step (a gap,
 //! [`LogLimits::max_gap_factor`]); fewer than 20 samples in a test ([`LogLimits::min_points`]);
-//! a missing column; a malformed CSV row. No input makes the readers or fits panic.
+//! a missing column; a malformed CSV row; a file that does not end in a line break (its last line
+//! may have been cut inside a cell by an interrupted write). No input makes the readers or fits panic.
 //!
 //! ## Example
 //!
@@ -81,7 +82,8 @@ pub mod units;
 pub mod valve;
 
 pub use calibrate::{
-    CalibrateError, CalibrateOptions, CalibrationResult, FittedParam, FreeParam, MeasuredNode, MeasuredTrace, calibrate,
+    CalibrateError, CalibrateOptions, CalibrationResult, DEFAULT_MAX_RECORD_SAMPLES, FittedParam, FreeParam,
+    MeasuredNode, MeasuredTrace, calibrate, param_value, set_param,
 };
 pub use derivative::{SavitzkyGolay, SgConfig};
 pub use error::{FitError, LogError};

@@ -132,6 +132,23 @@ struct Group {
     cols: Vec<Option<Vec<f64>>>,
 }
 
+/// A reader that remembers the last byte it passed on, so the parser can tell a file that ends
+/// in a line break from one cut inside its last line.
+struct LastByte<R> {
+    inner: R,
+    last: Option<u8>,
+}
+
+impl<R: Read> Read for LastByte<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        if n > 0 {
+            self.last = Some(buf[n - 1]);
+        }
+        Ok(n)
+    }
+}
+
 fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, LogError> {
     if !(limits.max_gap_factor > 1.0) {
         return Err(LogError::InvalidOption {
@@ -143,7 +160,7 @@ fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, L
     let mut csv = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
-        .from_reader(rdr);
+        .from_reader(LastByte { inner: rdr, last: None });
     let headers: Vec<String> = csv
         .headers()
         .map_err(|e| csv_error(&e, 1))?
@@ -159,6 +176,7 @@ fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, L
     let mut groups: Vec<Group> = Vec::new();
     let mut by_label: HashMap<String, usize> = HashMap::new();
     let mut record = csv::ByteRecord::new();
+    let mut last_row = None;
     loop {
         let row = csv.position().line() + 1;
         match csv.read_byte_record(&mut record) {
@@ -167,6 +185,7 @@ fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, L
             Err(e) => return Err(csv_error(&e, row)),
         }
         let row = record.position().map_or(row, |p| p.line());
+        last_row = Some(row);
         let label = match test_idx {
             Some(i) => String::from_utf8_lossy(&record[i]).into_owned(),
             None => String::new(),
@@ -190,6 +209,13 @@ fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, L
                 values.push(cell(&record[*idx], row, col)?);
             }
         }
+    }
+    // A writer that was interrupted (a full disk, a killed logger) leaves a last line without
+    // its line break, possibly cut inside a number that still parses ("8." of "8.72886").
+    if let Some(row) = last_row
+        && !matches!(csv.get_ref().last, Some(b'\n' | b'\r'))
+    {
+        return Err(LogError::Truncated { row });
     }
     if groups.is_empty() {
         return Err(LogError::TooFewPoints {

@@ -6,7 +6,10 @@ use airloop_control::Mechanism;
 use airloop_engine::reference::{controller, double_bellows_s14};
 use airloop_engine::{Mode, Options, simulate};
 use airloop_fit::rig::SensorNoise;
-use airloop_fit::{CalibrateError, CalibrateOptions, FreeParam, MeasuredTrace, calibrate};
+use airloop_fit::{
+    CalibrateError, CalibrateOptions, DEFAULT_MAX_RECORD_SAMPLES, FreeParam, MeasuredNode, MeasuredTrace, calibrate,
+    param_value, set_param,
+};
 use airloop_model::flow::{QUARTIC_TERMS, Quartic};
 use airloop_model::{Curve, FlowLaw, Network, NodeKind, ValveTiming};
 
@@ -217,4 +220,89 @@ fn calibration_fits_tank_volume_and_valve_tau_on_a_short_window() {
         panic!("timing changed kind");
     };
     assert!((tau_on_s - tau_off_s).abs() < 1e-12 && tau_on_s == res.params[1].value);
+}
+
+/// D1 of the robustness report: a 21-row log whose last time is 1e6 s made every residual
+/// evaluation record 1e9 samples, and the run aborted near 2.9 GB. The record length is bounded
+/// before the first simulation; the error names the last time, the rate and the limit.
+#[test]
+fn a_log_too_long_to_simulate_is_refused_before_any_simulation() {
+    let t_s: Vec<f64> = (0..21).map(|i| i as f64 * 5e4).collect();
+    let m = MeasuredTrace {
+        nodes: vec![MeasuredNode {
+            node: "tank".into(),
+            p_abs_pa: vec![226_325.0; t_s.len()],
+        }],
+        t_s,
+    };
+    let started = std::time::Instant::now();
+    let net = double_bellows_s14();
+    let e = calibrate(
+        &net,
+        || controller(Mechanism::Dido),
+        &m,
+        &[FreeParam::PumpFreeFlow],
+        &CalibrateOptions::default(),
+    )
+    .unwrap_err();
+    let CalibrateError::TooLong {
+        samples, max_samples, ..
+    } = &e
+    else {
+        panic!("{e}");
+    };
+    assert_eq!(*max_samples, DEFAULT_MAX_RECORD_SAMPLES);
+    assert!(*samples >= 1e9, "{samples}");
+    let text = e.to_string();
+    assert!(
+        text.contains("1000000 s") && text.contains("limit of 2000000"),
+        "{text}"
+    );
+    assert!(started.elapsed().as_secs_f64() < 1.0);
+    // The bound is the option: raised, the same log passes this check (and would simulate).
+    let short = MeasuredTrace {
+        t_s: m.t_s[..3].iter().map(|t| t * 1e-5).collect(),
+        nodes: vec![MeasuredNode {
+            node: "tank".into(),
+            p_abs_pa: vec![226_325.0; 3],
+        }],
+    };
+    let tight = CalibrateOptions {
+        max_record_samples: 100,
+        ..CalibrateOptions::default()
+    };
+    let e = calibrate(
+        &net,
+        || controller(Mechanism::Dido),
+        &short,
+        &[FreeParam::PumpFreeFlow],
+        &tight,
+    )
+    .unwrap_err();
+    assert!(matches!(e, CalibrateError::TooLong { .. }), "{e}");
+}
+
+/// Setting a parameter goes through the same code as the fit's steps: ratios kept, names and
+/// values checked.
+#[test]
+fn set_param_moves_one_parameter_and_keeps_its_ratios() {
+    let mut net = double_bellows_s14();
+    let tau = FreeParam::ValveTau {
+        valve: net.valves[0].name.clone(),
+    };
+    let ValveTiming::Linear { tau_on_s, tau_off_s } = net.valves[0].timing else {
+        panic!("the reference valves have linear timing");
+    };
+    set_param(&mut net, &tau, 2.0 * tau_on_s).unwrap();
+    assert_eq!(param_value(&net, &tau).unwrap(), 2.0 * tau_on_s);
+    let ValveTiming::Linear { tau_off_s: off, .. } = net.valves[0].timing else {
+        unreachable!()
+    };
+    assert!((off / tau_off_s - 2.0).abs() < 1e-12);
+    set_param(&mut net, &FreeParam::PumpFreeFlow, 1e-4).unwrap();
+    assert_eq!(free_flow(&net), 1e-4);
+    let e = set_param(&mut net, &FreeParam::PumpFreeFlow, -1.0).unwrap_err();
+    assert!(matches!(e, CalibrateError::NonPositiveStart { .. }), "{e}");
+    let e = set_param(&mut net, &FreeParam::TankVolume { node: "nope".into() }, 1e-3).unwrap_err();
+    assert!(e.to_string().contains("nope"), "{e}");
 }

@@ -12,7 +12,7 @@ fn pump_lines(n: usize) -> Vec<String> {
 }
 
 fn pump(lines: &[String]) -> Result<airloop_fit::PumpLog, LogError> {
-    read_pump_log(lines.join("\n").as_bytes(), LogLimits::default())
+    read_pump_log((lines.join("\n") + "\n").as_bytes(), LogLimits::default())
 }
 
 /// Replaces data row `i` (0-based data index → file row i + 2).
@@ -115,7 +115,7 @@ fn too_few_points_is_an_error_not_a_fit() {
 #[test]
 fn a_missing_column_is_named_with_the_columns_found() {
     let lines = ["test,t_s,p_high_kpa".to_string(), "a,0,1".to_string()];
-    match read_flow_log(lines.join("\n").as_bytes(), LogLimits::default()) {
+    match read_flow_log((lines.join("\n") + "\n").as_bytes(), LogLimits::default()) {
         Err(LogError::MissingColumn { column, found, .. }) => {
             assert_eq!(column, "p_low_kpa");
             assert_eq!(found, "test, t_s, p_high_kpa");
@@ -191,7 +191,7 @@ fn flow_tests_are_split_by_label_and_time_restarts_per_test() {
     for label in ["low0", "low10"] {
         lines.extend((0..25).map(|i| format!("{label},{},130,10", i as f64 * 1e-3)));
     }
-    let tests = read_flow_log(lines.join("\n").as_bytes(), LogLimits::default()).unwrap();
+    let tests = read_flow_log((lines.join("\n") + "\n").as_bytes(), LogLimits::default()).unwrap();
     assert_eq!(
         tests.iter().map(|t| t.label.as_str()).collect::<Vec<_>>(),
         ["low0", "low10"]
@@ -199,7 +199,7 @@ fn flow_tests_are_split_by_label_and_time_restarts_per_test() {
     assert_eq!(tests[1].t_s.len(), 25);
     // A test of its own that is too short is named.
     lines.push("short,0,130,10".into());
-    match read_flow_log(lines.join("\n").as_bytes(), LogLimits::default()) {
+    match read_flow_log((lines.join("\n") + "\n").as_bytes(), LogLimits::default()) {
         Err(LogError::TooFewPoints { test, n: 1, .. }) => assert_eq!(test, "short"),
         other => panic!("{other:?}"),
     }
@@ -210,7 +210,7 @@ fn a_pulse_length_comes_from_the_column_or_the_caller_and_must_be_constant() {
     let body = |pulse: &dyn Fn(usize) -> String| {
         let mut lines = vec!["t_s,p_tank_kpa,pulse_s".to_string()];
         lines.extend((0..30).map(|i| format!("{},60,{}", i as f64 * 1e-3, pulse(i))));
-        lines.join("\n")
+        lines.join("\n") + "\n"
     };
     let ok = read_valve_pulse_log(body(&|_| "0.1".into()).as_bytes(), None, LogLimits::default()).unwrap();
     assert_eq!(ok[0].pulse_s, 0.1);
@@ -227,7 +227,7 @@ fn a_pulse_length_comes_from_the_column_or_the_caller_and_must_be_constant() {
     ));
     let mut lines = vec!["t_s,p_tank_kpa".to_string()];
     lines.extend((0..30).map(|i| format!("{},60", i as f64 * 1e-3)));
-    let no_pulse = lines.join("\n");
+    let no_pulse = lines.join("\n") + "\n";
     assert!(matches!(
         read_valve_pulse_log(no_pulse.as_bytes(), None, LogLimits::default()),
         Err(LogError::MissingColumn { .. })
@@ -259,4 +259,29 @@ fn random_garbage_never_panics_the_readers() {
             },
         );
     }
+}
+
+/// I1b of the robustness report: a pump log cut inside the last cell of its last line
+/// (`2.701,13.226312,8.` of `…,8.72886`) was read and fitted, the cut `8.` parsing as 8 W. A
+/// file that does not end in a line break is refused, naming that line; the same rows with the
+/// line break read.
+#[test]
+fn a_log_cut_inside_its_last_line_is_refused_naming_the_line() {
+    let mut text = String::from("t_s,p_tank_kpa,power_w\n");
+    for i in 0..30 {
+        text += &format!("{:.3},{:.6},8.728863\n", i as f64 * 1e-3, 10.0 + i as f64 * 0.01);
+    }
+    text += "0.030,10.300000,8.";
+    match read_pump_log(text.as_bytes(), LogLimits::default()) {
+        Err(e @ LogError::Truncated { row: 32 }) => assert!(e.to_string().contains("row 32"), "{e}"),
+        other => panic!("{other:?}"),
+    }
+    text.push('\n');
+    assert_eq!(
+        read_pump_log(text.as_bytes(), LogLimits::default()).unwrap().t_s.len(),
+        31
+    );
+    // Windows line ends are line breaks too.
+    let crlf = text.replace('\n', "\r\n");
+    assert!(read_pump_log(crlf.as_bytes(), LogLimits::default()).is_ok());
 }

@@ -4,18 +4,23 @@
 //! ([`System::controller_for`]) drives every simulation; t = 0 of the log is the start of the
 //! simulation from the system's initial state.
 //!
-//! The measured CSV has a `t_s` column and gauge `p_<node>_kpa` columns (the `--trace` CSV of
-//! `airloop run` is one); other columns are ignored. Its reader lives here because the format is
-//! the CLI's own trace format.
+//! The measured CSV is a measured log as `analyze` reads it (`airloop_analysis::read_log_csv`:
+//! `t_s`, `p_tank_<unit>` and `p_<node>_<unit>` columns; the `--trace` CSV of `airloop run` is
+//! one), so both commands accept the same files with the same checks, gaps included. `p_tank`
+//! is the system's tank node, whatever its name.
 
 use std::path::{Path, PathBuf};
 
+use airloop_analysis::{LogCsvOptions, read_log_csv_path};
 use airloop_config::System;
 use airloop_control::Mechanism;
 use airloop_engine::{Mode, Options};
 use airloop_fit::units::{DM3_PER_S_BAR, RHO_N, kg_s_to_l_min_anr};
-use airloop_fit::{CalibrateOptions, FittedParam, FreeParam, MeasuredNode, MeasuredTrace, calibrate};
-use airloop_model::{Curve, FlowLaw, Network, NodeKind, Reverse, ValveTiming};
+use airloop_fit::{
+    CalibrateError, CalibrateOptions, DEFAULT_MAX_RECORD_SAMPLES, FittedParam, FreeParam, MeasuredNode, MeasuredTrace,
+    calibrate, set_param,
+};
+use airloop_model::{Curve, Network, ValveTiming};
 use clap::Args;
 use serde_json::json;
 
@@ -36,8 +41,10 @@ Free parameters:
   tank_volume:NODE   volume of a rigid node
   valve_tau:VALVE    τ_ON of a valve; τ_OFF keeps its ratio to τ_ON
 
-The log: t_s and gauge p_<node>_kpa columns (the --trace CSV of `airloop run`), t = 0 at the
-system's initial state. Uncertainties are the standard ones of σ²(JᵀJ)⁻¹: they assume sensor
+The log: t_s, p_tank_kpa and p_<node>_kpa columns (the --trace CSV of `airloop run`; other
+pressure units as `airloop analyze` takes them), t = 0 at the system's initial state, no gaps
+(no time step above 10 × the median). Each simulation records at 1 kHz up to the last logged
+time, at most --max-samples samples. Uncertainties are the standard ones of σ²(JᵀJ)⁻¹: they assume sensor
 noise and a model that can fit the data.";
 
 #[derive(Args, Debug)]
@@ -71,6 +78,10 @@ pub struct CalibrateArgs {
     /// Most Levenberg–Marquardt iterations
     #[arg(long, value_name = "N", default_value_t = 30)]
     pub max_iterations: usize,
+    /// Most samples one simulation may record (1 kHz × the last logged time); a longer log is
+    /// refused before any simulation
+    #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_RECORD_SAMPLES)]
+    pub max_samples: usize,
 }
 
 /// `valve_c:inlet1`, `pump_free_flow`, `tank_volume:tank`, `valve_tau:inlet1`.
@@ -134,184 +145,76 @@ fn start_value(p: &FreeParam, text: &str) -> std::result::Result<f64, String> {
     Ok(v)
 }
 
-/// Puts a starting value into the network (the library fits from the network's values).
-fn set_start(net: &mut Network, p: &FreeParam, value: f64) -> std::result::Result<(), String> {
-    let bad = |why: &str| format!("--start {}: {why}", spelling(p));
-    match p {
-        FreeParam::ValveC { passage } => {
-            let pas = net
-                .passages
-                .iter_mut()
-                .find(|x| &x.name == passage)
-                .ok_or_else(|| bad("no such passage"))?;
-            let FlowLaw::Iso6358(l) = &mut pas.forward else {
-                return Err(bad("the passage's law is not ISO 6358"));
-            };
-            let ratio = value / l.c_m3_per_s_pa;
-            l.c_m3_per_s_pa = value;
-            if let Reverse::Law(FlowLaw::Iso6358(r)) = &mut pas.reverse {
-                r.c_m3_per_s_pa *= ratio;
-            }
-        }
-        FreeParam::PumpFreeFlow => match net.pumps.as_mut_slice() {
-            [pump] => match &mut pump.flow {
-                Curve::Linear { at_zero, .. } => *at_zero = value,
-                _ => return Err(bad("the pump's flow curve is not linear")),
-            },
-            _ => return Err(bad("the system needs exactly one pump")),
-        },
-        FreeParam::TankVolume { node } => {
-            let n = net
-                .nodes
-                .iter_mut()
-                .find(|x| &x.name == node)
-                .ok_or_else(|| bad("no such node"))?;
-            match &mut n.kind {
-                NodeKind::Rigid { volume_m3 } => *volume_m3 = value,
-                NodeKind::Chamber => return Err(bad("the node is a chamber, not a rigid tank")),
-            }
-        }
-        FreeParam::ValveTau { valve } => {
-            let v = net
-                .valves
-                .iter_mut()
-                .find(|x| &x.name == valve)
-                .ok_or_else(|| bad("no such valve"))?;
-            match &mut v.timing {
-                ValveTiming::Linear { tau_on_s, tau_off_s } => {
-                    *tau_off_s *= value / *tau_on_s;
-                    *tau_on_s = value;
-                }
-                ValveTiming::Ideal => return Err(bad("the valve is ideal: it has no τ")),
-            }
-        }
-    }
-    Ok(())
-}
-
-/// Reads the measured trace: `t_s` and gauge `p_<node>_kpa` columns, every `every`-th row.
-/// Errors name the row (header = row 1) and the column.
-fn read_measured(path: &Path, net: &Network, only: &[String], every: usize) -> Result<MeasuredTrace> {
+/// Reads the measured trace with `analyze`'s log reader (its checks: units, finite cells,
+/// strictly increasing time, gaps), then keeps the columns of the system's nodes (`p_tank` is
+/// the system's tank node), or only those of `--nodes`, every `every`-th row.
+fn read_measured(path: &Path, system: &System, net: &Network, only: &[String], every: usize) -> Result<MeasuredTrace> {
     let at = |msg: String| format!("{}: {msg}", path.display());
-    let file = std::fs::File::open(path).map_err(|e| at(format!("cannot read: {e}")))?;
-    let mut rdr = csv::ReaderBuilder::new()
-        .trim(csv::Trim::All)
-        .from_reader(std::io::BufReader::new(file));
-    let headers: Vec<String> = rdr
-        .headers()
-        .map_err(|e| at(format!("row 1: malformed CSV header: {e}")))?
-        .iter()
-        .map(str::to_string)
-        .collect();
-    let t_col = headers
-        .iter()
-        .position(|h| h == "t_s")
-        .ok_or_else(|| at(format!("missing column `t_s`; found [{}]", headers.join(", "))))?;
+    let options = LogCsvOptions {
+        atmosphere_pa: net.air.p_atm_pa,
+        ..LogCsvOptions::default()
+    };
+    let log = read_log_csv_path(path, &options).map_err(|e| at(e.to_string()))?;
+    let record = &log.record;
     let node_names: Vec<&str> = net.nodes.iter().map(|n| n.name.as_str()).collect();
-    let mut cols: Vec<(usize, String)> = Vec::new();
-    for (i, h) in headers.iter().enumerate() {
-        let Some(name) = h.strip_prefix("p_").and_then(|r| r.strip_suffix("_kpa")) else {
-            continue;
-        };
-        if !only.is_empty() && !only.iter().any(|n| n == name) {
-            continue;
-        }
-        if !node_names.contains(&name) {
-            return Err(at(format!(
-                "column `{h}` names node \"{name}\", which the system does not have; its nodes are [{}] (use --nodes to pick columns)",
+    let tank = node_names.get(system.layout.tank).copied().unwrap_or("tank");
+    // The reader lower-cases column names; nodes are matched the same way.
+    let node_of = |column: &str| node_names.iter().copied().find(|n| n.eq_ignore_ascii_case(column));
+    let mut series: Vec<(String, &[f64])> = vec![(tank.to_string(), record.p_tank_abs_pa())];
+    for name in record.chamber_names() {
+        let node = node_of(name).ok_or_else(|| {
+            at(format!(
+                "column `p_{name}_…` names node \"{name}\", which the system does not have; its nodes are [{}] (use --nodes to pick columns)",
                 node_names.join(", ")
             ))
+        })?;
+        if node == tank {
+            return Err(at(format!(
+                "node \"{tank}\" is the tank: its column is `p_tank_…`, and the log has both"
+            ))
             .into());
         }
-        cols.push((i, name.to_string()));
+        series.push((node.to_string(), record.chamber(name).unwrap_or_default()));
     }
     for n in only {
-        if !cols.iter().any(|(_, c)| c == n) {
+        if !series.iter().any(|(s, _)| s.eq_ignore_ascii_case(n)) {
+            let found: Vec<&str> = series.iter().map(|(s, _)| s.as_str()).collect();
             return Err(at(format!(
-                "--nodes {n}: the log has no column `p_{n}_kpa`; found [{}]",
-                headers.join(", ")
+                "--nodes {n}: the log has no pressure column for it; it has [{}]",
+                found.join(", ")
             ))
             .into());
         }
     }
-    if cols.is_empty() {
+    if !only.is_empty() {
+        series.retain(|(s, _)| only.iter().any(|n| s.eq_ignore_ascii_case(n)));
+    }
+    let t = record.t_s();
+    if let Some(&t0) = t.first()
+        && t0 < 0.0
+    {
         return Err(at(format!(
-            "no pressure column `p_<node>_kpa` (gauge kPa) for the nodes [{}]; found [{}]",
-            node_names.join(", "),
-            headers.join(", ")
+            "column `t_s`: the log starts at {t0} s; t = 0 is the start of the simulation, so times must be >= 0"
         ))
         .into());
     }
-    let p_atm = net.air.p_atm_pa;
-    let mut m = MeasuredTrace {
-        t_s: Vec::new(),
-        nodes: cols
-            .iter()
-            .map(|(_, n)| MeasuredNode {
-                node: n.clone(),
-                p_abs_pa: Vec::new(),
+    let every = every.max(1);
+    let m = MeasuredTrace {
+        t_s: t.iter().step_by(every).copied().collect(),
+        nodes: series
+            .into_iter()
+            .map(|(node, p)| MeasuredNode {
+                node,
+                p_abs_pa: p.iter().step_by(every).copied().collect(),
             })
             .collect(),
     };
-    let every = every.max(1);
-    let mut record = csv::StringRecord::new();
-    let mut k = 0usize;
-    loop {
-        let row = rdr.position().line() + 1;
-        match rdr.read_record(&mut record) {
-            Ok(false) => break,
-            Ok(true) => {}
-            Err(e) => return Err(at(format!("row {row}: malformed CSV: {e}")).into()),
-        }
-        let row = record.position().map_or(row, |p| p.line());
-        let cell = |i: usize| -> std::result::Result<f64, String> {
-            let text = record.get(i).unwrap_or("");
-            match text.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
-                _ => Err(at(format!(
-                    "row {row}, column `{}`: `{text}` is not a finite number",
-                    headers[i]
-                ))),
-            }
-        };
-        let t = cell(t_col)?;
-        if t < 0.0 {
-            return Err(at(format!(
-                "row {row}, column `t_s`: {t} s is negative; t = 0 is the start of the simulation"
-            ))
-            .into());
-        }
-        if let Some(&prev) = m.t_s.last()
-            && !(t > prev)
-        {
-            return Err(at(format!(
-                "row {row}, column `t_s`: time {t} s does not come after the previous {prev} s; times must strictly increase"
-            ))
-            .into());
-        }
-        let mut values = Vec::with_capacity(cols.len());
-        for (i, _) in &cols {
-            let p = cell(*i)?;
-            if p * 1e3 + p_atm <= 0.0 {
-                return Err(at(format!(
-                    "row {row}, column `{}`: {p} kPa gauge is below vacuum (allowed > {} kPa)",
-                    headers[*i],
-                    -p_atm * 1e-3
-                ))
-                .into());
-            }
-            values.push(p * 1e3 + p_atm);
-        }
-        if k.is_multiple_of(every) {
-            m.t_s.push(t);
-            for (s, p) in m.nodes.iter_mut().zip(values) {
-                s.p_abs_pa.push(p);
-            }
-        }
-        k += 1;
-    }
     if m.t_s.len() < 2 {
-        return Err(at(format!("{} usable rows; at least 2 are needed", m.t_s.len())).into());
+        return Err(at(format!(
+            "{} usable rows with --every {every}; at least 2 are needed",
+            m.t_s.len()
+        ))
+        .into());
     }
     Ok(m)
 }
@@ -375,9 +278,9 @@ pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
             return Err(format!("--start {}: not among the --free parameters", spelling(&p)).into());
         }
         let v = start_value(&p, value)?;
-        set_start(&mut network, &p, v)?;
+        set_param(&mut network, &p, v).map_err(|e| format!("--start {}: {e}", spelling(&p)))?;
     }
-    let measured = read_measured(&args.log, &network, &args.nodes, args.every)?;
+    let measured = read_measured(&args.log, &system, &network, &args.nodes, args.every)?;
     let mode = if args.system_mode {
         system.simulation.mode
     } else {
@@ -390,11 +293,14 @@ pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
             ..system.simulation.clone()
         },
         max_iterations: args.max_iterations,
+        max_record_samples: args.max_samples,
         ..CalibrateOptions::default()
     };
     let started = std::time::Instant::now();
-    let res = calibrate(&network, || controller.clone(), &measured, &args.free, &options)
-        .map_err(|e| format!("calibrate {}: {e}", system.name))?;
+    let res = calibrate(&network, || controller.clone(), &measured, &args.free, &options).map_err(|e| match e {
+        CalibrateError::TooLong { .. } => format!("calibrate {}: {e} with --max-samples N", system.name),
+        e => format!("calibrate {}: {e}", system.name),
+    })?;
     let seconds = started.elapsed().as_secs_f64();
     let snippet = summary(&system, &res.params, &res.network);
     let nodes: Vec<&str> = measured.nodes.iter().map(|n| n.node.as_str()).collect();
