@@ -1,7 +1,7 @@
 //! `airloop design --channels N`: Table S2 of Supplementary Note 15 (docs/model.md §12).
 
+use airloop_lab::design::{components, guidance};
 use clap::Args;
-use serde::Serialize;
 
 use super::Result;
 
@@ -52,71 +52,12 @@ fn simulate(n: u64, supply: &str) -> Result<Vec<airloop_lab::ResultRow>> {
     Ok(rows?)
 }
 
-/// Components one strategy needs for n channels.
-#[derive(Serialize, Debug, PartialEq)]
-pub struct Components {
-    pub strategy: &'static str,
-    pub inlet_valves: u64,
-    pub outlet_valves: u64,
-    /// One-one connected valves between channels (IEAR).
-    pub link_valves: u64,
-    pub valves: u64,
-    pub buffers: u64,
-    /// Valves plus two per buffer (the seed's size equivalence).
-    pub valve_equivalents: u64,
-    /// The seed's ranking of pumps and tanks needed for equal performance.
-    pub pump: &'static str,
-    pub tank: &'static str,
-}
-
-/// Table S2 for `n` channels; `directivity` doubles the valves.
-pub fn components(n: u64, directivity: bool) -> [Components; 3] {
-    let k = if directivity { 2 } else { 1 };
-    let pairs = n * n.saturating_sub(1) / 2;
-    let make = |strategy, links: u64, buffers: u64, pump, tank| {
-        let valves = k * (2 * n + links);
-        Components {
-            strategy,
-            inlet_valves: k * n,
-            outlet_valves: k * n,
-            link_valves: k * links,
-            valves,
-            buffers,
-            valve_equivalents: valves + 2 * buffers,
-            pump,
-            tank,
-        }
-    };
-    [
-        make("DIDO", 0, 0, "≥ 1 (most)", "≥ 0 (most)"),
-        make("EEAR", 0, n, "≥ 1 (moderate)", "≥ 0 (moderate)"),
-        make("IEAR", pairs, 0, "≥ 1 (least)", "≥ 0 (least)"),
-    ]
-}
-
-/// The seed's guidance for n channels (Supplementary Note 15), verbatim where it is explicit.
-pub fn guidance(n: u64) -> &'static str {
-    match n {
-        0 | 1 => "N = 1: DIDO and EEAR are optional for actuation (IEAR needs a second channel to recirculate into).",
-        2..=4 => "1 <= N < 5: The portability and actuation performance of IEAR are better than DIDO and EEAR.",
-        5 => {
-            "5 <= N < 6: Compared with DIDO, the complication of IEAR is larger than DIDO but with better \
-             performance. The portability and actuation performance of IEAR are better than EEAR."
-        }
-        _ => {
-            "N >= 6: The complication of IEAR is larger than DIDO and EEAR but with better performance. \
-             Soft valves integrated into soft circuits can compose a compact valve island, which might \
-             further widen the application of IEAR under complicated conditions."
-        }
-    }
-}
-
 pub fn run(args: &DesignArgs, json: bool) -> Result<()> {
-    let n = u64::from(args.channels);
+    let n = u16::try_from(args.channels).map_err(|_| format!("--channels {}: at most 1000", args.channels))?;
     let table = components(n, args.directivity);
     let text = guidance(n);
     let simulated = if args.simulate {
-        Some(simulate(n, &args.supply)?)
+        Some(simulate(n.into(), &args.supply)?)
     } else {
         None
     };
@@ -194,34 +135,4 @@ pub fn run(args: &DesignArgs, json: bool) -> Result<()> {
         }
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn three_channels_match_table_s2() {
-        let [dido, eear, iear] = components(3, false);
-        assert_eq!(dido.valves, 6);
-        assert_eq!((eear.valves, eear.buffers, eear.valve_equivalents), (6, 3, 12));
-        assert_eq!(iear.valves, 3 + 6);
-    }
-
-    #[test]
-    fn directivity_doubles_every_valve_but_not_the_buffers() {
-        let [dido, eear, iear] = components(4, true);
-        assert_eq!(dido.valves, 16);
-        assert_eq!((eear.valves, eear.buffers), (16, 4));
-        assert_eq!(iear.valves, 2 * (6 + 8));
-    }
-
-    #[test]
-    fn one_channel_has_no_links_and_the_guidance_follows_the_seed_bands() {
-        assert_eq!(components(1, false)[2].link_valves, 0);
-        assert!(guidance(1).starts_with("N = 1"));
-        assert!(guidance(4).starts_with("1 <= N < 5"));
-        assert!(guidance(5).starts_with("5 <= N < 6"));
-        assert!(guidance(12).starts_with("N >= 6"));
-    }
 }
