@@ -1,5 +1,7 @@
-//! Figures: pressure traces (paper Fig. 2f / S5), a valve timing chart (Fig. S2d) and sweep
-//! curves of f and e against p_high (Fig. 2g, 2h). SVG or PNG, chosen by the file extension.
+//! Figures: pressure traces (paper Fig. 2f / S5), a valve timing chart (Fig. S2d), and one
+//! builder of x–y charts ([`SeriesFigure`]: panels of dots, lines and dashed lines) that draws
+//! the sweep curves of f and e against p_high (Fig. 2g, 2h, [`CurveFigure`]) and the fit plots
+//! (samples against the fitted model). SVG or PNG, chosen by the file extension.
 //!
 //! Text is drawn with DejaVu Sans embedded in the binary (ab_glyph, see [`crate::png`]), so
 //! PNGs need no system font; SVGs name the family `sans-serif` and the viewer picks the face.
@@ -133,6 +135,7 @@ enum Key {
     Line(RGBColor),
     Dashed(RGBColor),
     Marker(RGBColor),
+    Dot(RGBColor),
 }
 
 /// Room right of a plot for its legend, px.
@@ -159,6 +162,7 @@ where
             Key::Marker(c) => root
                 .draw(&PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(2)))
                 .and_then(|_| root.draw(&Circle::new((x + 12, y), 4, c.filled()))),
+            Key::Dot(c) => root.draw(&Circle::new((x + 12, y), 3, c.filled())),
         }
         .map_err(err)?;
         root.draw(&Text::new(label.clone(), (x + 30, y - 7), text.clone()))
@@ -370,18 +374,223 @@ fn step_points(t: &[f64], on: &[bool], t_end: f64) -> Vec<(f64, bool)> {
     out
 }
 
+/// How a series of a [`SeriesFigure`] is drawn.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Style {
+    /// Small dots: measured or derived samples.
+    Dots,
+    /// A solid line.
+    Line,
+    /// A dashed line.
+    Dashed,
+    /// A solid line with a marker at every point (a sweep curve).
+    LineMarkers,
+}
+
+/// One series; an empty label keeps it out of the legend. Non-finite points are left out.
+pub struct Series {
+    pub label: String,
+    pub color: RGBColor,
+    pub style: Style,
+    pub points: Vec<(f64, f64)>,
+}
+
+impl Series {
+    pub fn new(label: &str, color: RGBColor, style: Style, points: Vec<(f64, f64)>) -> Self {
+        Series {
+            label: label.into(),
+            color,
+            style,
+            points,
+        }
+    }
+    pub fn dots(label: &str, color: RGBColor, points: Vec<(f64, f64)>) -> Self {
+        Self::new(label, color, Style::Dots, points)
+    }
+    pub fn line(label: &str, color: RGBColor, points: Vec<(f64, f64)>) -> Self {
+        Self::new(label, color, Style::Line, points)
+    }
+    pub fn dashed(label: &str, color: RGBColor, points: Vec<(f64, f64)>) -> Self {
+        Self::new(label, color, Style::Dashed, points)
+    }
+}
+
+/// One chart of a [`SeriesFigure`]: series and extra legend keys.
+pub struct Panel {
+    /// Caption above the chart (none when empty).
+    pub title: String,
+    pub x_desc: String,
+    pub y_desc: String,
+    pub series: Vec<Series>,
+    /// Legend-only entries (e.g. "ISO 6358 fit" for lines drawn in every test's colour).
+    pub keys: Vec<(String, Style, RGBColor)>,
+    /// Decimals of the x tick labels (plotters' default when `None`).
+    pub x_decimals: Option<usize>,
+}
+
+/// Panels stacked vertically, each with its legend in the right margin. The y axis starts at 0
+/// when every value is positive (flows, frequencies, energies), so ratios between curves read true.
+pub struct SeriesFigure {
+    pub title: String,
+    pub panels: Vec<Panel>,
+}
+
+fn key_of(style: Style, c: RGBColor) -> Key {
+    match style {
+        Style::Dots => Key::Dot(c),
+        Style::Line => Key::Line(c),
+        Style::Dashed => Key::Dashed(c),
+        Style::LineMarkers => Key::Marker(c),
+    }
+}
+
+/// The finite points of `s`, at most [`MAX_POINTS`] of them (the last one kept).
+fn drawn_points(s: &Series) -> Vec<(f64, f64)> {
+    thin(s.points.len())
+        .map(|i| s.points[i])
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect()
+}
+
+fn draw_panel<DB: DrawingBackend>(
+    outer: &DrawingArea<DB, Shift>,
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+) -> Result<(), String>
+where
+    DB::ErrorType: 'static,
+{
+    let drawn: Vec<(&Series, Vec<(f64, f64)>)> = panel.series.iter().map(|s| (s, drawn_points(s))).collect();
+    let all = || drawn.iter().flat_map(|(_, p)| p.iter());
+    let (xl, xh) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
+    let (yl, yh) = all().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.1), b.max(p.1)));
+    let (x0, x1) = range_with_margin(xl, xh, 0.05);
+    let (y0, y1) = range_with_margin(yl.min(0.0), yh, 0.08);
+    let y0 = if yl >= 0.0 { 0.0 } else { y0 };
+    let mut builder = ChartBuilder::on(area);
+    if !panel.title.is_empty() {
+        builder.caption(&panel.title, (FONT, 16));
+    }
+    let mut chart = builder
+        .margin(10)
+        .margin_right(LEGEND_W)
+        .x_label_area_size(45)
+        .y_label_area_size(70)
+        .build_cartesian_2d(x0..x1, y0..y1)
+        .map_err(err)?;
+    let decimals = panel.x_decimals;
+    let x_label = move |v: &f64| match decimals {
+        Some(d) => format!("{v:.d$}"),
+        None => format!("{v}"),
+    };
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(&panel.x_desc)
+        .y_desc(&panel.y_desc)
+        .label_style((FONT, 14))
+        .axis_desc_style((FONT, 15))
+        .light_line_style(RGBColor(235, 235, 235));
+    if decimals.is_some() {
+        mesh.x_label_formatter(&x_label);
+    }
+    mesh.draw().map_err(err)?;
+    // Dots first, so the fitted lines stay visible on top of dense data.
+    for (s, pts) in drawn.iter().filter(|(s, _)| s.style == Style::Dots) {
+        let c = s.color.mix(0.6);
+        chart
+            .draw_series(pts.iter().map(|p| Circle::new(*p, 2, c.filled())))
+            .map_err(err)?;
+    }
+    for (s, pts) in drawn.iter().filter(|(s, _)| s.style != Style::Dots) {
+        let style = s.color.stroke_width(2);
+        match s.style {
+            Style::Dashed => {
+                chart
+                    .draw_series(DashedLineSeries::new(pts.clone(), 7, 5, style))
+                    .map_err(err)?;
+            }
+            _ => {
+                chart.draw_series(LineSeries::new(pts.clone(), style)).map_err(err)?;
+            }
+        }
+        if s.style == Style::LineMarkers {
+            chart
+                .draw_series(pts.iter().map(|p| Circle::new(*p, 4, s.color.filled())))
+                .map_err(err)?;
+        }
+    }
+    let mut entries: Vec<(String, Key)> = panel
+        .series
+        .iter()
+        .filter(|s| !s.label.is_empty())
+        .map(|s| (s.label.clone(), key_of(s.style, s.color)))
+        .collect();
+    entries.extend(panel.keys.iter().map(|(l, st, c)| (l.clone(), key_of(*st, *c))));
+    legend(outer, chart.backend_coord(&(x1, y1)), &entries)
+}
+
+impl Figure for SeriesFigure {
+    fn size(&self) -> (u32, u32) {
+        // Each panel is tall enough for its legend.
+        let entries = self
+            .panels
+            .iter()
+            .map(|p| p.series.iter().filter(|s| !s.label.is_empty()).count() + p.keys.len())
+            .max()
+            .unwrap_or(0) as u32;
+        (
+            1000 + LEGEND_W,
+            50 + 460.max(110 + 20 * entries) * self.panels.len().max(1) as u32,
+        )
+    }
+
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<(), String>
+    where
+        DB::ErrorType: 'static,
+    {
+        root.fill(&WHITE).map_err(err)?;
+        let titled = root.titled(&self.title, (FONT, 22)).map_err(err)?;
+        let n = self.panels.len().max(1);
+        for (area, panel) in titled.split_evenly((n, 1)).iter().zip(&self.panels) {
+            draw_panel(root, area, panel)?;
+        }
+        Ok(())
+    }
+}
+
 /// A curve of a sweep plot; NaN points (stalled or transient runs) are left out.
 pub struct Curve {
     pub label: String,
     pub points: Vec<(f64, f64)>,
 }
 
-/// y against x, one curve per mechanism/Δp, with markers (Fig. 2g, 2h).
+/// y against x, one curve per mechanism/Δp, with markers (Fig. 2g, 2h): one panel of a
+/// [`SeriesFigure`].
 pub struct CurveFigure {
     pub title: String,
     pub x_desc: String,
     pub y_desc: String,
     pub curves: Vec<Curve>,
+}
+
+impl CurveFigure {
+    fn series_figure(&self) -> SeriesFigure {
+        SeriesFigure {
+            title: self.title.clone(),
+            panels: vec![Panel {
+                title: String::new(),
+                x_desc: self.x_desc.clone(),
+                y_desc: self.y_desc.clone(),
+                series: self
+                    .curves
+                    .iter()
+                    .enumerate()
+                    .map(|(i, c)| Series::new(&c.label, color(i + 1), Style::LineMarkers, c.points.clone()))
+                    .collect(),
+                keys: vec![],
+                x_decimals: Some(0),
+            }],
+        }
+    }
 }
 
 impl Figure for CurveFigure {
@@ -393,60 +602,7 @@ impl Figure for CurveFigure {
     where
         DB::ErrorType: 'static,
     {
-        root.fill(&WHITE).map_err(err)?;
-        let finite = || {
-            self.curves
-                .iter()
-                .flat_map(|c| c.points.iter())
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-        };
-        let (xl, xh) = finite().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (x, _)| {
-            (a.min(*x), b.max(*x))
-        });
-        let (yl, yh) = finite().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), (_, y)| {
-            (a.min(*y), b.max(*y))
-        });
-        let (x0, x1) = range_with_margin(xl, xh, 0.05);
-        // f and e are positive: the axis starts at 0 so ratios between curves read true.
-        let (y0, y1) = range_with_margin(yl.min(0.0), yh, 0.08);
-        let y0 = if yl >= 0.0 { 0.0 } else { y0 };
-        let mut chart = ChartBuilder::on(root)
-            .caption(&self.title, (FONT, 20))
-            .margin(12)
-            .margin_right(LEGEND_W)
-            .x_label_area_size(45)
-            .y_label_area_size(70)
-            .build_cartesian_2d(x0..x1, y0..y1)
-            .map_err(err)?;
-        chart
-            .configure_mesh()
-            .x_desc(&self.x_desc)
-            .y_desc(&self.y_desc)
-            .x_label_formatter(&|v| format!("{v:.0}"))
-            .label_style((FONT, 14))
-            .axis_desc_style((FONT, 15))
-            .light_line_style(RGBColor(235, 235, 235))
-            .draw()
-            .map_err(err)?;
-        let mut keys = Vec::new();
-        for (i, c) in self.curves.iter().enumerate() {
-            let col = color(i + 1);
-            let pts: Vec<(f64, f64)> = c
-                .points
-                .iter()
-                .copied()
-                .filter(|(x, y)| x.is_finite() && y.is_finite())
-                .collect();
-            chart
-                .draw_series(LineSeries::new(pts.clone(), col.stroke_width(2)))
-                .map_err(err)?;
-            chart
-                .draw_series(pts.iter().map(|p| Circle::new(*p, 4, col.filled())))
-                .map_err(err)?;
-            keys.push((c.label.clone(), Key::Marker(col)));
-        }
-        legend(root, chart.backend_coord(&(x1, y1)), &keys)?;
-        Ok(())
+        self.series_figure().draw(root)
     }
 }
 
@@ -461,6 +617,46 @@ mod tests {
         assert_eq!(idx.first(), Some(&0));
         assert_eq!(idx.last(), Some(&10_000));
         assert_eq!(thin(5).collect::<Vec<_>>(), vec![0, 1, 2, 3, 4]);
+    }
+
+    #[test]
+    fn a_series_is_thinned_to_finite_points_and_keeps_its_last() {
+        let mut pts: Vec<(f64, f64)> = (0..10_001).map(|i| (i as f64, 0.0)).collect();
+        pts[3] = (3.0, f64::NAN);
+        let t = drawn_points(&Series::dots("", color(1), pts));
+        assert!(t.len() <= MAX_POINTS + 1);
+        assert!(t.iter().all(|(x, y)| x.is_finite() && y.is_finite()));
+        assert_eq!(t.last(), Some(&(10_000.0, 0.0)));
+    }
+
+    #[test]
+    fn a_series_figure_draws_to_svg_with_its_legend() {
+        let fig = SeriesFigure {
+            title: "t".into(),
+            panels: vec![Panel {
+                title: "p".into(),
+                x_desc: "x".into(),
+                y_desc: "y".into(),
+                series: vec![
+                    Series::dots("samples", color(1), vec![(0.0, 1.0), (1.0, 2.0)]),
+                    Series::line("", color(1), vec![(0.0, 1.0), (1.0, 2.0)]),
+                ],
+                keys: vec![("fit".into(), Style::Line, color(0))],
+                x_decimals: None,
+            }],
+        };
+        register_font();
+        let mut svg = String::new();
+        {
+            let root = SVGBackend::with_string(&mut svg, fig.size()).into_drawing_area();
+            fig.draw(&root).unwrap();
+            root.present().unwrap();
+        }
+        // plotters writes each text on its own line.
+        assert!(
+            svg.contains("\nsamples\n") && svg.contains("\nfit\n"),
+            "legend missing: {svg}"
+        );
     }
 
     #[test]
