@@ -14,8 +14,10 @@
 //! | virtual rig: the bench procedures simulated with the engine, as logs | [`rig`] | S35, S37, S39–S41 |
 //! | calibration of network parameters against a measured trace (Levenberg–Marquardt) | [`calibrate`](mod@calibrate) | |
 //!
-//! The fits depend on no other airloop crate: results are plain structs. Only [`rig`] and
-//! [`calibrate`](mod@calibrate) use the model and the engine. Inside, everything is
+//! The fits evaluate `airloop_model`'s flow laws ([`Iso6358`], [`Quartic`]), valve law and
+//! constants ([`units`] re-exports `airloop_model::air`), never copies of them, so a fitted law
+//! means in a simulation what it meant in the fit. Only [`rig`] and [`calibrate`](mod@calibrate)
+//! run the engine. Inside, everything is
 //! SI with absolute pressure (Pa, m³, kg/s, s, W); logs and snippets use gauge kPa. The mass-flow
 //! convention of the seed's `ξ` is `R_s·T` ([`units::R_S_T`]): `Q = V/(R_s T)·dp/dt` in kg/s.
 //!

@@ -359,11 +359,21 @@ fn to_abs(v: Vec<f64>) -> Vec<f64> {
     v.into_iter().map(gauge_kpa_to_abs_pa).collect()
 }
 
+/// Opens a log file; a device, FIFO or directory is refused before it is read, since
+/// `/dev/zero` or a pipe would be read without end.
 fn open(path: &Path) -> Result<std::fs::File, LogError> {
-    std::fs::File::open(path).map_err(|source| LogError::Io {
+    let io = |source| LogError::Io {
         path: path.to_path_buf(),
         source,
-    })
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    if !file.metadata().map_err(io)?.is_file() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a device, pipe or folder); a log is a CSV file",
+        )));
+    }
+    Ok(file)
 }
 
 /// Reads a pump log: `t_s,p_tank_kpa[,power_w]`, one test per file.

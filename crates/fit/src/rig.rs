@@ -1,8 +1,10 @@
 //! Virtual test rig (docs/model.md §11 EXTENSION): the seed's bench procedures (Supplementary Notes
 //! 10–12) simulated with the real engine, sampled at 1 kHz, with optional Gaussian sensor noise,
 //! written out as CSV in exactly the log formats of [`crate::log`]. Fitting a rig log and
-//! recovering the parameters the rig used is a twin experiment; since the rig goes through
-//! `airloop-engine` and the fits use their own formulas, it also tests the engine.
+//! recovering the parameters the rig used is a twin experiment. The fits share the model's flow
+//! and valve laws with the engine, but not its integration: they recover flows from sampled
+//! pressures by differentiation (S36, S37, S39), so a pass also tests the engine's integration,
+//! event location and recording.
 //!
 //! | procedure | function | log | reader |
 //! | --- | --- | --- | --- |

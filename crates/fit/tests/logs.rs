@@ -285,3 +285,18 @@ fn a_log_cut_inside_its_last_line_is_refused_naming_the_line() {
     let crlf = text.replace('\n', "\r\n");
     assert!(read_pump_log(crlf.as_bytes(), LogLimits::default()).is_ok());
 }
+
+/// D5 of the robustness report: `fit pump /dev/zero` read without end. Only regular files are
+/// read.
+#[cfg(unix)]
+#[test]
+fn a_device_is_refused_before_it_is_read() {
+    let e = airloop_fit::read_pump_log_file("/dev/zero", LogLimits::default()).unwrap_err();
+    assert!(matches!(e, LogError::Io { .. }), "{e}");
+    assert!(
+        e.to_string().contains("/dev/zero") && e.to_string().contains("not a regular file"),
+        "{e}"
+    );
+    let dir = std::env::temp_dir();
+    assert!(airloop_fit::read_flow_log_file(&dir, LogLimits::default()).is_err());
+}

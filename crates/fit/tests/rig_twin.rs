@@ -1,6 +1,7 @@
 //! Twin experiments through the engine: the virtual rig simulates the bench procedures with
 //! `airloop-engine`, the fits read the logs back and must recover the truth. The engine and the
-//! fits share no formula, so a pass checks both.
+//! fits share the model's flow and valve laws but not the integration (the fits differentiate
+//! sampled pressures), so a pass checks the engine's integration and the fits' extraction.
 
 use airloop_fit::RigError;
 use airloop_fit::rig::{DEFAULT_MAX_SAMPLES, flow_test, pump_test, valve_test};
