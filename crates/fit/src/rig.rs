@@ -330,7 +330,7 @@ pub fn pump_test(
 /// `p_low` — the atmosphere for `p_low = 0`, else a [`FLOW_LOW_TANK_M3`] rigid tank — until
 /// `p_high − p_low < 2 kPa`. One CSV `test,t_s,p_high_kpa,p_low_kpa`, tests labelled `low<k>kPa`.
 /// The length of a test is known only once it equalizes, so the `max_samples` bound is checked
-/// as the log grows, one engine run ([`FLOW_CHUNK_S`] s) at a time.
+/// as the log grows, one 40 s engine run at a time.
 pub fn flow_test(
     law: &FlowLaw,
     v_high_m3: f64,
