@@ -235,6 +235,25 @@ fn bad_arguments_are_errors_that_name_the_argument() {
     let o = airloop(&d, &["rig", "pump", "--duration", "1e5s", "--out", "p.csv"]);
     fails_naming(&o, &["100000 s", "limit of 2000000 samples", "--max-samples"]);
     assert!(!d.join("p.csv").exists());
+    // A log above the size bound is refused, naming the bound and the flag that raises it.
+    std::fs::write(
+        d.join("big.csv"),
+        "t_s,p_tank_kpa\n".to_string() + &"0.001,1.0\n".repeat(100),
+    )
+    .unwrap();
+    let o = airloop(
+        &d,
+        &[
+            "fit",
+            "pump",
+            "big.csv",
+            "--tank-volume",
+            "1L",
+            "--max-log-bytes",
+            "500",
+        ],
+    );
+    fails_naming(&o, &["big.csv", "500 bytes", "--max-log-bytes"]);
     let o = airloop(&d, &["fit", "pump", "missing.csv", "--tank-volume", "1L"]);
     fails_naming(&o, &["missing.csv"]);
     let o = airloop(

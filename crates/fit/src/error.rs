@@ -31,6 +31,16 @@ pub enum LogError {
         /// Line in the file of the last, unterminated row.
         row: u64,
     },
+    /// The log is larger than [`crate::LogLimits::max_bytes`].
+    #[error(
+        "row {row}: the log is larger than {max_bytes} bytes, the most a bench log may have; cut it to the test, or raise the bound"
+    )]
+    TooLarge {
+        /// Line in the file being read when the bound was reached.
+        row: u64,
+        /// The bound.
+        max_bytes: u64,
+    },
     /// A required column is absent.
     #[error("missing column `{column}`; found columns [{found}]; this log needs [{expected}]")]
     MissingColumn {

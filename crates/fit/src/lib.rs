@@ -94,8 +94,8 @@ pub use flow::{
     SubsonicExponent, fit_iso6358, fit_quartic, flow_samples, quartic_index,
 };
 pub use log::{
-    FlowTest, LogLimits, PumpLog, ValvePulse, read_flow_log, read_flow_log_file, read_pump_log, read_pump_log_file,
-    read_valve_pulse_log, read_valve_pulse_log_file,
+    DEFAULT_MAX_LOG_BYTES, FlowTest, LogLimits, PumpLog, ValvePulse, read_flow_log, read_flow_log_file, read_pump_log,
+    read_pump_log_file, read_valve_pulse_log, read_valve_pulse_log_file,
 };
 pub use lsq::FitQuality;
 pub use pump::{

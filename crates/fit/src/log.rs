@@ -17,13 +17,22 @@ pub struct LogLimits {
     pub min_points: usize,
     /// A time step above this multiple of the test's median step is a gap.
     pub max_gap_factor: f64,
+    /// Most bytes read from a log ([`DEFAULT_MAX_LOG_BYTES`]); a larger one is refused when the
+    /// bound is reached, so memory stays a small multiple of it.
+    pub max_bytes: u64,
 }
+
+/// Default bound on a log's size: 128 MiB holds about 4 million rows of a 1 kHz pump log
+/// (74 min, where the seed's procedures take a minute), and bounds what the parsed columns
+/// can take (at most about six times the text, for rows as short as `0,0`).
+pub const DEFAULT_MAX_LOG_BYTES: u64 = 128 << 20;
 
 impl Default for LogLimits {
     fn default() -> Self {
         Self {
             min_points: 20,
             max_gap_factor: 5.0,
+            max_bytes: DEFAULT_MAX_LOG_BYTES,
         }
     }
 }
@@ -133,18 +142,35 @@ struct Group {
 }
 
 /// A reader that remembers the last byte it passed on, so the parser can tell a file that ends
-/// in a line break from one cut inside its last line.
+/// in a line break from one cut inside its last line, and that stops with an error once it
+/// has passed on `max` bytes.
 struct LastByte<R> {
     inner: R,
     last: Option<u8>,
+    read: u64,
+    max: u64,
+    exceeded: bool,
 }
 
 impl<R: Read> Read for LastByte<R> {
     fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
-        let n = self.inner.read(buf)?;
+        if self.read >= self.max {
+            // One byte more tells "exactly max bytes" from "larger".
+            let mut probe = [0u8; 1];
+            if self.inner.read(&mut probe)? > 0 {
+                self.exceeded = true;
+                return Err(std::io::Error::other("the log exceeds its size bound"));
+            }
+            return Ok(0);
+        }
+        let room = usize::try_from(self.max - self.read)
+            .unwrap_or(usize::MAX)
+            .min(buf.len());
+        let n = self.inner.read(&mut buf[..room])?;
         if n > 0 {
             self.last = Some(buf[n - 1]);
         }
+        self.read += n as u64;
         Ok(n)
     }
 }
@@ -160,13 +186,27 @@ fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, L
     let mut csv = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
-        .from_reader(LastByte { inner: rdr, last: None });
-    let headers: Vec<String> = csv
-        .headers()
-        .map_err(|e| csv_error(&e, 1))?
-        .iter()
-        .map(|h| h.to_ascii_lowercase())
-        .collect();
+        .from_reader(LastByte {
+            inner: rdr,
+            last: None,
+            read: 0,
+            max: limits.max_bytes,
+            exceeded: false,
+        });
+    let too_large = |csv: &csv::Reader<LastByte<R>>, e: &csv::Error, row: u64| {
+        if csv.get_ref().exceeded {
+            LogError::TooLarge {
+                row,
+                max_bytes: limits.max_bytes,
+            }
+        } else {
+            csv_error(e, row)
+        }
+    };
+    let headers: Vec<String> = match csv.headers() {
+        Ok(h) => h.iter().map(|h| h.to_ascii_lowercase()).collect(),
+        Err(e) => return Err(too_large(&csv, &e, 1)),
+    };
     let mut index: Vec<Option<usize>> = Vec::with_capacity(spec.len());
     for col in spec {
         index.push(find_column(&headers, col, spec)?);
@@ -182,7 +222,7 @@ fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, L
         match csv.read_byte_record(&mut record) {
             Ok(false) => break,
             Ok(true) => {}
-            Err(e) => return Err(csv_error(&e, row)),
+            Err(e) => return Err(too_large(&csv, &e, row)),
         }
         let row = record.position().map_or(row, |p| p.line());
         last_row = Some(row);

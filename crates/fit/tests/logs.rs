@@ -255,7 +255,7 @@ fn random_garbage_never_panics_the_readers() {
             with_header.as_slice(),
             LogLimits {
                 min_points: 0,
-                max_gap_factor: 5.0,
+                ..LogLimits::default()
             },
         );
     }
@@ -299,4 +299,29 @@ fn a_device_is_refused_before_it_is_read() {
     );
     let dir = std::env::temp_dir();
     assert!(airloop_fit::read_flow_log_file(&dir, LogLimits::default()).is_err());
+}
+
+/// A log larger than the size bound is refused when the bound is reached, naming the bound; a
+/// log of exactly the bound reads.
+#[test]
+fn a_log_larger_than_the_size_bound_is_refused() {
+    let text = pump_lines(30).join("\n") + "\n";
+    let n = text.len() as u64;
+    let limits = |max_bytes| LogLimits {
+        max_bytes,
+        ..LogLimits::default()
+    };
+    assert!(read_pump_log(text.as_bytes(), limits(n)).is_ok());
+    match read_pump_log(text.as_bytes(), limits(n - 1)) {
+        Err(e @ LogError::TooLarge { max_bytes, .. }) => {
+            assert_eq!(max_bytes, n - 1);
+            assert!(e.to_string().contains(&format!("{} bytes", n - 1)), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // A header alone over the bound.
+    assert!(matches!(
+        read_pump_log(text.as_bytes(), limits(5)),
+        Err(LogError::TooLarge { row: 1, .. })
+    ));
 }

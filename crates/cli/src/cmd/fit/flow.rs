@@ -5,16 +5,16 @@ use std::path::{Path, PathBuf};
 
 use airloop_fit::units::{DM3_PER_S_BAR, abs_pa_to_gauge_kpa, kg_s_to_l_min_anr};
 use airloop_fit::{
-    FlowSampleOptions, FlowSamples, FlowTest, Iso6358Fit, Iso6358Options, LogLimits, QuarticFit, SubsonicExponent,
-    fit_iso6358, fit_quartic, flow_samples, iso6358_snippet, quartic_snippet, read_flow_log_file,
+    FlowSampleOptions, FlowSamples, FlowTest, Iso6358Fit, Iso6358Options, QuarticFit, SubsonicExponent, fit_iso6358,
+    fit_quartic, flow_samples, iso6358_snippet, quartic_snippet, read_flow_log_file,
 };
 use clap::{Args, ValueEnum};
 use plotters::style::RGBColor;
 use serde_json::{Value, json};
 
 use super::{
-    EXAMPLES, FitOutput, check_outputs, domain_json, emit, file_name, fmt_range, io_err, palette, quality_json,
-    volume_m3,
+    EXAMPLES, FitInput, FitOutput, check_outputs, domain_json, emit, file_name, fmt_range, io_err, log_err, palette,
+    quality_json, volume_m3,
 };
 use crate::cmd::Result;
 use crate::plot::{Panel, Series, SeriesFigure, Style, render};
@@ -59,6 +59,8 @@ pub struct FitFlowArgs {
     #[arg(long, value_enum, default_value_t = FlowAxis::Dp)]
     pub x: FlowAxis,
     #[command(flatten)]
+    pub input: FitInput,
+    #[command(flatten)]
     pub out: FitOutput,
 }
 
@@ -100,7 +102,7 @@ fn samples_per_test(tests: &[FlowTest], v_high: f64, log: &Path) -> Result<(Vec<
 /// S37 samples, then ISO 6358 (C, b[, m]) and/or the constrained S38 quartic.
 pub(super) fn run(a: &FitFlowArgs, json_out: bool) -> Result<()> {
     check_outputs(&a.out)?;
-    let tests = read_flow_log_file(&a.log, LogLimits::default()).map_err(|e| io_err(&a.log, e))?;
+    let tests = read_flow_log_file(&a.log, a.input.limits()).map_err(|e| log_err(&a.log, e))?;
     let (per_test, samples) = samples_per_test(&tests, a.upstream_volume, &a.log)?;
     let iso = if a.model != FlowModel::Quartic {
         let options = Iso6358Options {

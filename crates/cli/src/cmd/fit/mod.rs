@@ -16,7 +16,7 @@ mod valve;
 use std::path::{Path, PathBuf};
 
 use airloop_fit::units::abs_pa_to_gauge_kpa;
-use airloop_fit::{FitQuality, FlowDomain};
+use airloop_fit::{DEFAULT_MAX_LOG_BYTES, FitQuality, FlowDomain, LogError, LogLimits};
 use clap::{Args, Subcommand};
 use plotters::style::RGBColor;
 use serde_json::{Value, json};
@@ -59,6 +59,31 @@ pub enum FitKind {
     Flow(FitFlowArgs),
     /// Valve τ_ON, τ_OFF from pulse tests, with Ψ from a given ISO 6358 law.
     Valve(FitValveArgs),
+}
+
+/// Bounds on the log read.
+#[derive(Args, Debug, Clone)]
+pub struct FitInput {
+    /// Most bytes read from the log; a larger log is refused
+    #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_MAX_LOG_BYTES)]
+    pub max_log_bytes: u64,
+}
+
+impl FitInput {
+    fn limits(&self) -> LogLimits {
+        LogLimits {
+            max_bytes: self.max_log_bytes,
+            ..LogLimits::default()
+        }
+    }
+}
+
+/// A log-reading error, prefixed with the file, and with the flag that raises a size bound.
+fn log_err(path: &Path, e: LogError) -> String {
+    match e {
+        LogError::TooLarge { .. } => io_err(path, format!("{e} with --max-log-bytes N")),
+        e => io_err(path, e),
+    }
 }
 
 /// Where the snippet and the plot go.

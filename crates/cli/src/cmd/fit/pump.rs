@@ -5,15 +5,16 @@ use std::path::PathBuf;
 
 use airloop_fit::units::{abs_pa_to_gauge_kpa, kg_s_to_l_min_anr};
 use airloop_fit::{
-    CurveFit, LogLimits, Polynomial, PumpFitOptions, PumpFlowCurve, PumpPowerCurve, fit_pump_log, fit_pump_power,
-    pump_snippet, read_pump_log_file,
+    CurveFit, Polynomial, PumpFitOptions, PumpFlowCurve, PumpPowerCurve, fit_pump_log, fit_pump_power, pump_snippet,
+    read_pump_log_file,
 };
 use clap::{Args, ValueEnum};
 use plotters::style::RGBColor;
 use serde_json::{Value, json};
 
 use super::{
-    EXAMPLES, FitOutput, check_outputs, emit, file_name, fmt_range, io_err, kpa_range, palette, quality_json, volume_m3,
+    EXAMPLES, FitInput, FitOutput, check_outputs, emit, file_name, fmt_range, io_err, kpa_range, log_err, palette,
+    quality_json, volume_m3,
 };
 use crate::cmd::Result;
 use crate::plot::{Panel, Series, SeriesFigure, render};
@@ -35,6 +36,8 @@ pub struct FitPumpArgs {
     /// Which curves go into the snippet
     #[arg(long, value_enum, default_value_t = CurveKind::Linear)]
     pub curve: CurveKind,
+    #[command(flatten)]
+    pub input: FitInput,
     #[command(flatten)]
     pub out: FitOutput,
 }
@@ -62,7 +65,7 @@ fn poly_json(fit: &CurveFit<Polynomial>) -> Value {
 /// S35, S36: `Q = V/(R_s T)·dp/dt`, then the linear and polynomial curves.
 pub(super) fn run(a: &FitPumpArgs, json_out: bool) -> Result<()> {
     check_outputs(&a.out)?;
-    let log = read_pump_log_file(&a.log, LogLimits::default()).map_err(|e| io_err(&a.log, e))?;
+    let log = read_pump_log_file(&a.log, a.input.limits()).map_err(|e| log_err(&a.log, e))?;
     let options = PumpFitOptions {
         poly_degree: a.degree,
         ..PumpFitOptions::default()

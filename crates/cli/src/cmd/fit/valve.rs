@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use airloop_fit::units::{DM3_PER_S_BAR, RHO_N};
 use airloop_fit::{
-    Iso6358, Iso6358Options, LogLimits, OpenDegreeOptions, TimingFitOptions, fit_valve_timing, open_degree_samples,
+    Iso6358, Iso6358Options, OpenDegreeOptions, TimingFitOptions, fit_valve_timing, open_degree_samples,
     read_valve_pulse_log_file, valve_snippet,
 };
 use clap::Args;
@@ -13,8 +13,8 @@ use plotters::style::RGBColor;
 use serde_json::json;
 
 use super::{
-    EXAMPLES, FitOutput, check_outputs, critical_ratio, emit, file_name, io_err, palette, quality_json,
-    sonic_conductance, volume_m3,
+    EXAMPLES, FitInput, FitOutput, check_outputs, critical_ratio, emit, file_name, io_err, log_err, palette,
+    quality_json, sonic_conductance, volume_m3,
 };
 use crate::cmd::Result;
 use crate::plot::{Panel, Series, SeriesFigure, Style, render};
@@ -44,6 +44,8 @@ pub struct FitValveArgs {
     #[arg(long, default_value = "valve")]
     pub name: String,
     #[command(flatten)]
+    pub input: FitInput,
+    #[command(flatten)]
     pub out: FitOutput,
 }
 
@@ -59,7 +61,7 @@ pub(super) fn run(a: &FitValveArgs, json_out: bool) -> Result<()> {
         m: a.m,
         r_lam: Iso6358Options::default().r_lam,
     };
-    let pulses = read_valve_pulse_log_file(&a.log, a.pulse, LogLimits::default()).map_err(|e| io_err(&a.log, e))?;
+    let pulses = read_valve_pulse_log_file(&a.log, a.pulse, a.input.limits()).map_err(|e| log_err(&a.log, e))?;
     let samples = open_degree_samples(
         &pulses,
         a.tank_volume,
