@@ -18,7 +18,7 @@ use clap::{Args, Subcommand};
 use serde_json::{Value, json};
 
 use super::Result;
-use super::fit::{critical_ratio, sonic_conductance, volume_m3, write_text};
+use super::fit::{critical_ratio, sonic_conductance, subsonic_exponent, volume_m3, write_text};
 use crate::units;
 
 const EXAMPLES: &str = "\
@@ -82,15 +82,12 @@ pub struct RigLaw {
     #[arg(long, value_name = "B", default_value = "0.3", value_parser = critical_ratio)]
     pub b: f64,
     /// ISO 6358 subsonic exponent
-    #[arg(long, value_name = "M", default_value_t = 0.5)]
+    #[arg(long, value_name = "M", default_value_t = 0.5, value_parser = subsonic_exponent)]
     pub m: f64,
 }
 
 impl RigLaw {
     fn law(&self) -> Result<Iso6358> {
-        if !(self.m > 0.0 && self.m <= 5.0) {
-            return Err(format!("--m {}: the subsonic exponent must be in (0, 5]", self.m).into());
-        }
         Ok(Iso6358 {
             m: self.m,
             ..Iso6358::new(self.c, self.b)

@@ -129,6 +129,18 @@ pub fn critical_ratio(text: &str) -> std::result::Result<f64, String> {
     Ok(b)
 }
 
+/// An ISO 6358 subsonic exponent in (0, 5] (0.5 in ISO 6358-1; the fits search no further).
+pub fn subsonic_exponent(text: &str) -> std::result::Result<f64, String> {
+    let m: f64 = text
+        .trim()
+        .parse()
+        .map_err(|_| format!("subsonic exponent '{text}' is not a number (a bare exponent such as 0.5)"))?;
+    if !(m > 0.0 && m <= 5.0) {
+        return Err(format!("subsonic exponent {m} must be in (0, 5]"));
+    }
+    Ok(m)
+}
+
 pub(super) fn io_err(path: &Path, e: impl std::fmt::Display) -> String {
     format!("{}: {e}", path.display())
 }
@@ -223,5 +235,8 @@ mod tests {
         assert!(volume_m3("0L").unwrap_err().contains("positive"));
         assert!(critical_ratio("1.2").unwrap_err().contains("[0, 1)"));
         assert_eq!(critical_ratio("0.3").unwrap(), 0.3);
+        assert_eq!(subsonic_exponent("0.5").unwrap(), 0.5);
+        assert!(subsonic_exponent("0").unwrap_err().contains("(0, 5]"));
+        assert!(subsonic_exponent("nan").unwrap_err().contains("(0, 5]"));
     }
 }

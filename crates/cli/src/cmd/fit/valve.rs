@@ -14,7 +14,7 @@ use serde_json::json;
 
 use super::{
     EXAMPLES, FitInput, FitOutput, check_outputs, critical_ratio, emit, file_name, io_err, log_err, palette,
-    quality_json, sonic_conductance, volume_m3,
+    quality_json, sonic_conductance, subsonic_exponent, volume_m3,
 };
 use crate::cmd::Result;
 use crate::plot::{Panel, Series, SeriesFigure, Style, render};
@@ -35,7 +35,7 @@ pub struct FitValveArgs {
     #[arg(long, value_name = "B", value_parser = critical_ratio)]
     pub b: f64,
     /// ISO 6358 subsonic exponent
-    #[arg(long, value_name = "M", default_value_t = 0.5)]
+    #[arg(long, value_name = "M", default_value_t = 0.5, value_parser = subsonic_exponent)]
     pub m: f64,
     /// Pulse length, for a log without a pulse_s column (s, ms)
     #[arg(long, value_name = "T", value_parser = units::duration_s)]
@@ -52,9 +52,6 @@ pub struct FitValveArgs {
 /// S39: `Γ = Q/Ψ` with Ψ from the given ISO 6358 law, then τ_ON, τ_OFF of S40/S41.
 pub(super) fn run(a: &FitValveArgs, json_out: bool) -> Result<()> {
     check_outputs(&a.out)?;
-    if !(a.m > 0.0 && a.m <= 5.0) {
-        return Err(format!("--m {}: the subsonic exponent must be in (0, 5]", a.m).into());
-    }
     let law = Iso6358 {
         c_m3_per_s_pa: a.c,
         b: a.b,
