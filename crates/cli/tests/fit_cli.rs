@@ -365,6 +365,13 @@ fn calibrate_refuses_a_gap_and_a_log_too_long_to_simulate() {
     let started = std::time::Instant::now();
     let o = airloop(&d, &args("long.csv"));
     fails_naming(&o, &["1000000 s", "limit of 2000000", "--max-samples"]);
+    // D5 for calibrate: a device would be read without end; a log above the size bound too.
+    if cfg!(unix) {
+        let o = airloop(&d, &args("/dev/zero"));
+        fails_naming(&o, &["/dev/zero", "not a regular file"]);
+    }
+    let o = airloop(&d, &[&args("long.csv")[..], &["--max-log-bytes", "100"]].concat());
+    fails_naming(&o, &["long.csv", "limit of 100 bytes", "--max-log-bytes"]);
     assert!(
         started.elapsed().as_secs_f64() < 20.0,
         "refused only after {:?}",

@@ -11,14 +11,16 @@
 
 use std::path::{Path, PathBuf};
 
-use airloop_analysis::{LogCsvOptions, read_log_csv_path};
+use std::io::Read;
+
+use airloop_analysis::{LogCsvOptions, read_log_csv};
 use airloop_config::System;
 use airloop_control::Mechanism;
 use airloop_engine::{Mode, Options};
 use airloop_fit::units::{DM3_PER_S_BAR, RHO_N, kg_s_to_l_min_anr};
 use airloop_fit::{
-    CalibrateError, CalibrateOptions, DEFAULT_MAX_RECORD_SAMPLES, FittedParam, FreeParam, MeasuredNode, MeasuredTrace,
-    calibrate, set_param,
+    CalibrateError, CalibrateOptions, DEFAULT_MAX_LOG_BYTES, DEFAULT_MAX_RECORD_SAMPLES, FittedParam, FreeParam,
+    MeasuredNode, MeasuredTrace, calibrate, set_param,
 };
 use airloop_model::{Curve, Network, ValveTiming};
 use clap::Args;
@@ -82,6 +84,10 @@ pub struct CalibrateArgs {
     /// refused before any simulation
     #[arg(long, value_name = "N", default_value_t = DEFAULT_MAX_RECORD_SAMPLES)]
     pub max_samples: usize,
+    /// Most bytes of the log (the bound of `airloop fit`'s logs); a larger log is refused
+    /// before it is read
+    #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_MAX_LOG_BYTES)]
+    pub max_log_bytes: u64,
 }
 
 /// `valve_c:inlet1`, `pump_free_flow`, `tank_volume:tank`, `valve_tau:inlet1`.
@@ -148,13 +154,30 @@ fn start_value(p: &FreeParam, text: &str) -> std::result::Result<f64, String> {
 /// Reads the measured trace with `analyze`'s log reader (its checks: units, finite cells,
 /// strictly increasing time, gaps), then keeps the columns of the system's nodes (`p_tank` is
 /// the system's tank node), or only those of `--nodes`, every `every`-th row.
-fn read_measured(path: &Path, system: &System, net: &Network, only: &[String], every: usize) -> Result<MeasuredTrace> {
+/// Only a regular file of at most `max_bytes` is read: `/dev/zero` or a pipe would be read
+/// without end.
+fn read_measured(path: &Path, system: &System, net: &Network, args: &CalibrateArgs) -> Result<MeasuredTrace> {
+    let (only, every, max_bytes) = (&args.nodes, args.every, args.max_log_bytes);
     let at = |msg: String| format!("{}: {msg}", path.display());
+    let file = std::fs::File::open(path).map_err(|e| at(format!("cannot read: {e}")))?;
+    let meta = file.metadata().map_err(|e| at(format!("cannot read: {e}")))?;
+    if !meta.is_file() {
+        return Err(at("not a regular file (a device, pipe or folder); the log is a CSV file".into()).into());
+    }
+    if meta.len() > max_bytes {
+        return Err(at(format!(
+            "{} bytes, above the limit of {max_bytes} bytes; cut the log to the window to fit, or raise the limit with --max-log-bytes N",
+            meta.len()
+        ))
+        .into());
+    }
     let options = LogCsvOptions {
         atmosphere_pa: net.air.p_atm_pa,
         ..LogCsvOptions::default()
     };
-    let log = read_log_csv_path(path, &options).map_err(|e| at(e.to_string()))?;
+    // The bound holds even if the file grows while it is read.
+    let reader = std::io::BufReader::new(file.take(max_bytes));
+    let log = read_log_csv(reader, &options).map_err(|e| at(e.to_string()))?;
     let record = &log.record;
     let node_names: Vec<&str> = net.nodes.iter().map(|n| n.name.as_str()).collect();
     let tank = node_names.get(system.layout.tank).copied().unwrap_or("tank");
@@ -280,7 +303,7 @@ pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
         let v = start_value(&p, value)?;
         set_param(&mut network, &p, v).map_err(|e| format!("--start {}: {e}", spelling(&p)))?;
     }
-    let measured = read_measured(&args.log, &system, &network, &args.nodes, args.every)?;
+    let measured = read_measured(&args.log, &system, &network, args)?;
     let mode = if args.system_mode {
         system.simulation.mode
     } else {
