@@ -22,6 +22,25 @@ pub enum LogError {
         /// What the CSV reader said.
         message: String,
     },
+    /// The file does not end in a line break: its last line may have been cut inside a cell
+    /// (`8.` of `8.72886`), which would still parse as a number.
+    #[error(
+        "row {row}: the file ends inside this line (no line break after it), so the line may have been cut inside a cell by an interrupted write; if the line is complete, end the file with a newline"
+    )]
+    Truncated {
+        /// Line in the file of the last, unterminated row.
+        row: u64,
+    },
+    /// The log is larger than [`crate::LogLimits::max_bytes`].
+    #[error(
+        "row {row}: the log is larger than {max_bytes} bytes, the most a bench log may have; cut it to the test, or raise the bound"
+    )]
+    TooLarge {
+        /// Line in the file being read when the bound was reached.
+        row: u64,
+        /// The bound.
+        max_bytes: u64,
+    },
     /// A required column is absent.
     #[error("missing column `{column}`; found columns [{found}]; this log needs [{expected}]")]
     MissingColumn {

@@ -14,8 +14,10 @@
 //! | virtual rig: the bench procedures simulated with the engine, as logs | [`rig`] | S35, S37, S39–S41 |
 //! | calibration of network parameters against a measured trace (Levenberg–Marquardt) | [`calibrate`](mod@calibrate) | |
 //!
-//! The fits depend on no other airloop crate: results are plain structs. Only [`rig`] and
-//! [`calibrate`](mod@calibrate) use the model and the engine. Inside, everything is
+//! The fits evaluate `airloop_model`'s flow laws ([`Iso6358`], [`Quartic`]), valve law and
+//! constants ([`units`] re-exports `airloop_model::air`), never copies of them, so a fitted law
+//! means in a simulation what it meant in the fit. Only [`rig`] and [`calibrate`](mod@calibrate)
+//! run the engine. Inside, everything is
 //! SI with absolute pressure (Pa, m³, kg/s, s, W); logs and snippets use gauge kPa. The mass-flow
 //! convention of the seed's `ξ` is `R_s·T` ([`units::R_S_T`]): `Q = V/(R_s T)·dp/dt` in kg/s.
 //!
@@ -38,7 +40,8 @@
 //! negative power; a non-positive pulse length; time not strictly increasing within a test
 //! (unsorted or duplicate); a time step above 5× the test's median step (a gap,
 //! [`LogLimits::max_gap_factor`]); fewer than 20 samples in a test ([`LogLimits::min_points`]);
-//! a missing column; a malformed CSV row. No input makes the readers or fits panic.
+//! a missing column; a malformed CSV row; a file that does not end in a line break (its last line
+//! may have been cut inside a cell by an interrupted write). No input makes the readers or fits panic.
 //!
 //! ## Example
 //!
@@ -81,17 +84,18 @@ pub mod units;
 pub mod valve;
 
 pub use calibrate::{
-    CalibrateError, CalibrateOptions, CalibrationResult, FittedParam, FreeParam, MeasuredNode, MeasuredTrace, calibrate,
+    CalibrateError, CalibrateOptions, CalibrationResult, DEFAULT_MAX_RECORD_SAMPLES, FittedParam, FreeParam,
+    MeasuredNode, MeasuredTrace, calibrate, param_value, set_param,
 };
 pub use derivative::{SavitzkyGolay, SgConfig};
 pub use error::{FitError, LogError};
 pub use flow::{
-    FlowDomain, FlowSampleOptions, FlowSamples, Iso6358, Iso6358Fit, Iso6358Options, QuarticFit, QuarticFlow,
+    FlowDomain, FlowSampleOptions, FlowSamples, Iso6358, Iso6358Fit, Iso6358Options, Quartic, QuarticFit,
     SubsonicExponent, fit_iso6358, fit_quartic, flow_samples, quartic_index,
 };
 pub use log::{
-    FlowTest, LogLimits, PumpLog, ValvePulse, read_flow_log, read_flow_log_file, read_pump_log, read_pump_log_file,
-    read_valve_pulse_log, read_valve_pulse_log_file,
+    DEFAULT_MAX_LOG_BYTES, FlowTest, LogLimits, PumpLog, ValvePulse, read_flow_log, read_flow_log_file, read_pump_log,
+    read_pump_log_file, read_valve_pulse_log, read_valve_pulse_log_file,
 };
 pub use lsq::FitQuality;
 pub use pump::{

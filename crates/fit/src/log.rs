@@ -17,13 +17,22 @@ pub struct LogLimits {
     pub min_points: usize,
     /// A time step above this multiple of the test's median step is a gap.
     pub max_gap_factor: f64,
+    /// Most bytes read from a log ([`DEFAULT_MAX_LOG_BYTES`]); a larger one is refused when the
+    /// bound is reached, so memory stays a small multiple of it.
+    pub max_bytes: u64,
 }
+
+/// Default bound on a log's size: 128 MiB holds about 4 million rows of a 1 kHz pump log
+/// (74 min, where the seed's procedures take a minute), and bounds what the parsed columns
+/// can take (at most about six times the text, for rows as short as `0,0`).
+pub const DEFAULT_MAX_LOG_BYTES: u64 = 128 << 20;
 
 impl Default for LogLimits {
     fn default() -> Self {
         Self {
             min_points: 20,
             max_gap_factor: 5.0,
+            max_bytes: DEFAULT_MAX_LOG_BYTES,
         }
     }
 }
@@ -132,6 +141,40 @@ struct Group {
     cols: Vec<Option<Vec<f64>>>,
 }
 
+/// A reader that remembers the last byte it passed on, so the parser can tell a file that ends
+/// in a line break from one cut inside its last line, and that stops with an error once it
+/// has passed on `max` bytes.
+struct LastByte<R> {
+    inner: R,
+    last: Option<u8>,
+    read: u64,
+    max: u64,
+    exceeded: bool,
+}
+
+impl<R: Read> Read for LastByte<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if self.read >= self.max {
+            // One byte more tells "exactly max bytes" from "larger".
+            let mut probe = [0u8; 1];
+            if self.inner.read(&mut probe)? > 0 {
+                self.exceeded = true;
+                return Err(std::io::Error::other("the log exceeds its size bound"));
+            }
+            return Ok(0);
+        }
+        let room = usize::try_from(self.max - self.read)
+            .unwrap_or(usize::MAX)
+            .min(buf.len());
+        let n = self.inner.read(&mut buf[..room])?;
+        if n > 0 {
+            self.last = Some(buf[n - 1]);
+        }
+        self.read += n as u64;
+        Ok(n)
+    }
+}
+
 fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, LogError> {
     if !(limits.max_gap_factor > 1.0) {
         return Err(LogError::InvalidOption {
@@ -143,13 +186,27 @@ fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, L
     let mut csv = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
-        .from_reader(rdr);
-    let headers: Vec<String> = csv
-        .headers()
-        .map_err(|e| csv_error(&e, 1))?
-        .iter()
-        .map(|h| h.to_ascii_lowercase())
-        .collect();
+        .from_reader(LastByte {
+            inner: rdr,
+            last: None,
+            read: 0,
+            max: limits.max_bytes,
+            exceeded: false,
+        });
+    let too_large = |csv: &csv::Reader<LastByte<R>>, e: &csv::Error, row: u64| {
+        if csv.get_ref().exceeded {
+            LogError::TooLarge {
+                row,
+                max_bytes: limits.max_bytes,
+            }
+        } else {
+            csv_error(e, row)
+        }
+    };
+    let headers: Vec<String> = match csv.headers() {
+        Ok(h) => h.iter().map(|h| h.to_ascii_lowercase()).collect(),
+        Err(e) => return Err(too_large(&csv, &e, 1)),
+    };
     let mut index: Vec<Option<usize>> = Vec::with_capacity(spec.len());
     for col in spec {
         index.push(find_column(&headers, col, spec)?);
@@ -159,14 +216,16 @@ fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, L
     let mut groups: Vec<Group> = Vec::new();
     let mut by_label: HashMap<String, usize> = HashMap::new();
     let mut record = csv::ByteRecord::new();
+    let mut last_row = None;
     loop {
         let row = csv.position().line() + 1;
         match csv.read_byte_record(&mut record) {
             Ok(false) => break,
             Ok(true) => {}
-            Err(e) => return Err(csv_error(&e, row)),
+            Err(e) => return Err(too_large(&csv, &e, row)),
         }
         let row = record.position().map_or(row, |p| p.line());
+        last_row = Some(row);
         let label = match test_idx {
             Some(i) => String::from_utf8_lossy(&record[i]).into_owned(),
             None => String::new(),
@@ -190,6 +249,13 @@ fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, L
                 values.push(cell(&record[*idx], row, col)?);
             }
         }
+    }
+    // A writer that was interrupted (a full disk, a killed logger) leaves a last line without
+    // its line break, possibly cut inside a number that still parses ("8." of "8.72886").
+    if let Some(row) = last_row
+        && !matches!(csv.get_ref().last, Some(b'\n' | b'\r'))
+    {
+        return Err(LogError::Truncated { row });
     }
     if groups.is_empty() {
         return Err(LogError::TooFewPoints {
@@ -333,11 +399,21 @@ fn to_abs(v: Vec<f64>) -> Vec<f64> {
     v.into_iter().map(gauge_kpa_to_abs_pa).collect()
 }
 
+/// Opens a log file; a device, FIFO or directory is refused before it is read, since
+/// `/dev/zero` or a pipe would be read without end.
 fn open(path: &Path) -> Result<std::fs::File, LogError> {
-    std::fs::File::open(path).map_err(|source| LogError::Io {
+    let io = |source| LogError::Io {
         path: path.to_path_buf(),
         source,
-    })
+    };
+    let file = std::fs::File::open(path).map_err(io)?;
+    if !file.metadata().map_err(io)?.is_file() {
+        return Err(io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file (a device, pipe or folder); a log is a CSV file",
+        )));
+    }
+    Ok(file)
 }
 
 /// Reads a pump log: `t_s,p_tank_kpa[,power_w]`, one test per file.
