@@ -107,7 +107,10 @@ impl Source<'_> {
     /// A `toml` parse or schema error, with the unknown-field message improved.
     pub fn toml_error(&self, e: &toml::de::Error) -> ConfigError {
         let raw = e.message().trim().to_string();
-        let (kind, message) = improve_message(&raw);
+        let (kind, mut message) = improve_message(&raw);
+        if message.is_empty() {
+            message = self.missing_value(e.span());
+        }
         self.error(
             kind,
             At {
@@ -116,6 +119,33 @@ impl Source<'_> {
             },
             message,
         )
+    }
+}
+
+impl Source<'_> {
+    /// What the TOML parser left unsaid (it gives no message for a file cut after `key = `):
+    /// a value is missing, and which key it belongs to.
+    fn missing_value(&self, span: Option<Range<usize>>) -> String {
+        let at = span.map_or(self.text.len(), |s| s.start).min(self.text.len());
+        let mut at_b = at;
+        while !self.text.is_char_boundary(at_b) {
+            at_b -= 1;
+        }
+        let line_start = self.text[..at_b].rfind('\n').map_or(0, |i| i + 1);
+        let before = self.text[line_start..at_b].trim_end();
+        let key = before.strip_suffix('=').map(str::trim).filter(|k| !k.is_empty());
+        let rest_of_file_blank = self.text[at_b..].trim().is_empty();
+        let what = match key {
+            Some(k) => format!("a value for `{k}` is missing"),
+            None => "the TOML is incomplete".to_string(),
+        };
+        if rest_of_file_blank {
+            format!(
+                "{what}: the file ends here (was it cut short?); expected a value such as \"text\", a number, [a, list] or {{ a = table }}"
+            )
+        } else {
+            format!("{what}: expected a value such as \"text\", a number, [a, list] or {{ a = table }}")
+        }
     }
 }
 

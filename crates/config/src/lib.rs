@@ -11,6 +11,7 @@
 #![doc = include_str!("../SCHEMA.md")]
 
 mod error;
+mod names;
 mod output;
 mod raw;
 mod resolve;
@@ -19,7 +20,7 @@ pub mod units;
 
 pub use error::{ConfigError, ErrorKind};
 pub use output::{resolved_json, resolved_toml};
-pub use system::{ControllerSpec, System};
+pub use system::{ControllerSpec, Program, System};
 
 /// The shipped systems: `(name, TOML text)`, the default first.
 pub fn embedded() -> &'static [(&'static str, &'static str)] {

@@ -302,11 +302,20 @@ pub fn resolved_toml(sys: &System) -> String {
         q(net.air.t_k, Dimension::Temperature),
         net.air.r_s
     );
-    for n in &net.nodes {
+    for (i, n) in net.nodes.iter().enumerate() {
         let _ = writeln!(o, "\n[[node]]\nname = {}", toml_str(&n.name));
         match n.kind {
             NodeKind::Rigid { volume_m3 } => {
-                let _ = writeln!(o, "kind = \"rigid\"\nvolume = {}", q(volume_m3, Dimension::Volume));
+                // The controller's tank and buffer keep their kind: `controller.tank` must
+                // name a node of kind "tank" when the file is read back.
+                let kind = if i == sys.layout.tank {
+                    "tank"
+                } else if sys.layout.buffer == Some(i) {
+                    "buffer"
+                } else {
+                    "rigid"
+                };
+                let _ = writeln!(o, "kind = \"{kind}\"\nvolume = {}", q(volume_m3, Dimension::Volume));
             }
             NodeKind::Chamber => {
                 let _ = writeln!(o, "kind = \"chamber\"");

@@ -279,7 +279,7 @@ pub struct RawAction {
 #[serde(deny_unknown_fields)]
 pub struct RawPhase {
     pub label: Option<String>,
-    pub actions: Vec<RawAction>,
+    pub actions: S<Vec<RawAction>>,
 }
 
 #[derive(Debug, Deserialize)]

@@ -9,6 +9,7 @@ use airloop_control::{
 };
 use airloop_engine::sim::{IntegratorKind, Mode, Options};
 use airloop_model::flow::{Iso6358, QUARTIC_TERMS, Quartic, TabulatedPsi};
+use airloop_model::pump::InvalidValue;
 use airloop_model::volume::{Bundle, DoubleBellows, LinearCompliance, Tabulated};
 use airloop_model::{
     Actuator, Air, Curve, FlowLaw, InletModel, Network, Node, NodeKind, Passage, Port, Pump, Reverse, Valve,
@@ -443,14 +444,31 @@ pub(crate) fn resolve(raw: &RawSystem, text: &str, file: &str) -> R<System> {
                 }
             },
         };
-        pumps.push(Pump {
+        let pump = Pump {
             name,
             inlet,
             outlet,
             flow,
             power,
             inlet_model,
-        });
+        };
+        // The pump-wide rules (power ≥ 0 up to the flow's dead head), on the file's keys.
+        pump.validate().map_err(|e| match e.field.split_once('.') {
+            Some(("power", rest)) => curve_error(
+                &ctx,
+                pw,
+                &format!("{path}.power"),
+                &InvalidValue::new(rest, e.value, e.allowed),
+            ),
+            Some((_, rest)) => curve_error(
+                &ctx,
+                &p.flow,
+                &format!("{path}.flow"),
+                &InvalidValue::new(rest, e.value, e.allowed),
+            ),
+            None => ctx.err(ErrorKind::Invalid, At::path(path.clone()), e.to_string()),
+        })?;
+        pumps.push(pump);
     }
 
     let network = Network {
@@ -498,24 +516,67 @@ pub(crate) fn resolve(raw: &RawSystem, text: &str, file: &str) -> R<System> {
         });
     }
     let chamber_names: Vec<&str> = raw.chamber.iter().map(|c| c.sensor.get_ref().as_str()).collect();
+    for (i, c) in raw.chamber.iter().enumerate() {
+        if let Some(first) = chamber_names[..i].iter().position(|n| *n == c.sensor.get_ref()) {
+            return Err(ctx.invalid(
+                &c.sensor,
+                &format!("chamber[{i}].sensor"),
+                format!(
+                    "chamber `{}` is already listed as chamber[{first}]; each [[chamber]] names a different sensor node",
+                    c.sensor.get_ref()
+                ),
+            ));
+        }
+    }
     let mut links = Vec::new();
     for (i, l) in raw.link.iter().enumerate() {
         let path = format!("link[{i}]");
-        links.push(Link {
-            from: ctx.lookup(
-                &l.from,
+        let chamber = |n: &Name, field: &str| {
+            ctx.lookup(
+                n,
                 &chamber_names,
                 "chamber (a [[chamber]] sensor)",
-                &format!("{path}.from"),
-            )?,
-            to: ctx.lookup(
+                &format!("{path}.{field}"),
+            )
+        };
+        let (from, to) = (chamber(&l.from, "from")?, chamber(&l.to, "to")?);
+        if from == to {
+            return Err(ctx.invalid(
                 &l.to,
-                &chamber_names,
-                "chamber (a [[chamber]] sensor)",
                 &format!("{path}.to"),
-            )?,
-            valve: valve_of(&l.passage, &format!("{path}.passage"))?,
-        });
+                format!(
+                    "a link from chamber `{}` to itself recirculates nothing; `to` must be another chamber",
+                    l.to.get_ref()
+                ),
+            ));
+        }
+        let valve = valve_of(&l.passage, &format!("{path}.passage"))?;
+        // Recirculation moves air from one chamber into the other: the link's passage must
+        // be the one between exactly those two nodes, in that direction (its forward law).
+        let k = passage_names
+            .iter()
+            .position(|n| *n == l.passage.get_ref())
+            .expect("valve_of found the passage");
+        let pas = &network.passages[k];
+        let (from_node, to_node) = (raw.chamber[from].sensor.get_ref(), raw.chamber[to].sensor.get_ref());
+        let end = |p: Port| match p {
+            Port::Atmosphere => "atmosphere".to_string(),
+            Port::Node(n) => network.nodes[n].name.clone(),
+        };
+        if end(pas.from) != *from_node || end(pas.to) != *to_node {
+            return Err(ctx.invalid(
+                &l.passage,
+                &format!("{path}.passage"),
+                format!(
+                    "passage `{}` connects `{}` → `{}`; a link from `{from_node}` to `{to_node}` must use a \
+                     passage from `{from_node}` to `{to_node}` (not an inlet or exhaust)",
+                    l.passage.get_ref(),
+                    end(pas.from),
+                    end(pas.to)
+                ),
+            ));
+        }
+        links.push(Link { from, to, valve });
     }
     let mut groups = Vec::new();
     for (g, group) in raw.groups.iter().flatten().enumerate() {
@@ -539,15 +600,42 @@ pub(crate) fn resolve(raw: &RawSystem, text: &str, file: &str) -> R<System> {
             .map(|(i, _)| i)
             .collect()
     };
+    // The pump hysteresis reads the tank, EEAR vents into the buffer: each must name a node
+    // of that kind, or the controller regulates a chamber.
+    let of_kind = |name: &Name, kind: &str, field: &str| -> R<usize> {
+        let path = format!("controller.{field}");
+        let k = ctx.lookup(name, &node_names, "node", &path)?;
+        let actual = raw.node[k].kind.get_ref();
+        if actual != kind {
+            let allowed = by_kind(kind)
+                .iter()
+                .map(|&i| format!("`{}`", node_names[i]))
+                .collect::<Vec<_>>();
+            let allowed = if allowed.is_empty() {
+                format!("the system has no node of kind \"{kind}\"")
+            } else {
+                format!("allowed: {}", allowed.join(", "))
+            };
+            return Err(ctx.invalid(
+                name,
+                &path,
+                format!(
+                    "{field} = `{}` is a node of kind \"{actual}\", not \"{kind}\"; {allowed}",
+                    name.get_ref()
+                ),
+            ));
+        }
+        Ok(k)
+    };
     let tank = match rc.and_then(|c| c.tank.as_ref()) {
-        Some(t) => ctx.lookup(t, &node_names, "node", "controller.tank")?,
+        Some(t) => of_kind(t, "tank", "tank")?,
         None => match by_kind("tank").as_slice() {
             [t] => *t,
             _ => network.pumps.first().map_or(0, |p| p.outlet),
         },
     };
     let buffer = match rc.and_then(|c| c.buffer.as_ref()) {
-        Some(b) => Some(ctx.lookup(b, &node_names, "node", "controller.buffer")?),
+        Some(b) => Some(of_kind(b, "buffer", "buffer")?),
         None => match by_kind("buffer").as_slice() {
             [b] => Some(*b),
             _ => None,
@@ -1089,9 +1177,44 @@ fn curve(ctx: &Ctx, c: &RawCurve, path: &str, of: CurveOf) -> R<Curve> {
             ));
         }
     };
-    out.validate(path)
-        .map_err(|e| ctx.err(ErrorKind::Invalid, At::span(span(&c.kind), path), e))?;
+    out.validate().map_err(|e| curve_error(ctx, c, path, &e))?;
     Ok(out)
+}
+
+/// A model error about a curve, pointed at the file's key: the resolved curve's field
+/// (`coefficients[1]` of a linear power line) is the file's `slope`.
+fn curve_error(ctx: &Ctx, c: &RawCurve, path: &str, e: &InvalidValue) -> ConfigError {
+    let index = |f: &str, name: &str| -> Option<usize> {
+        f.strip_prefix(name)?.strip_prefix('[')?.strip_suffix(']')?.parse().ok()
+    };
+    let item = |list: &Option<S<Vec<S<Q>>>>, i: usize| list.as_ref().and_then(|l| l.get_ref().get(i)).map(span);
+    let f = e.field.as_str();
+    let linear = c.kind.get_ref() == "linear";
+    let (key, at): (String, Option<Range<usize>>) = match f {
+        "at_zero" if linear => ("free_flow".into(), c.free_flow.as_ref().map(span)),
+        "zero_at" => ("zero_at".into(), c.zero_at.as_ref().map(span)),
+        "coefficients[0]" if linear => ("at_zero".into(), c.at_zero.as_ref().map(span)),
+        "coefficients[1]" if linear => ("slope".into(), c.slope.as_ref().map(span)),
+        _ => {
+            if let Some(i) = index(f, "coefficients") {
+                let at = c.coefficients.as_ref().and_then(|l| l.get_ref().get(i)).map(span);
+                (f.to_string(), at)
+            } else if let Some(i) = index(f, "values") {
+                let list = if c.flow.is_some() { &c.flow } else { &c.power };
+                let name = if c.flow.is_some() { "flow" } else { "power" };
+                (format!("{name}[{i}]"), item(list, i))
+            } else if let Some(i) = index(f, "rise_pa") {
+                (format!("pressure[{i}]"), item(&c.pressure, i))
+            } else {
+                (f.to_string(), None)
+            }
+        }
+    };
+    let path = format!("{path}.{key}");
+    let at = at.unwrap_or_else(|| span(&c.kind));
+    let written = ctx.src.text.get(at.clone()).unwrap_or("").trim();
+    let msg = format!("{key} = {written} is not allowed; allowed: {}", e.allowed);
+    ctx.err(ErrorKind::Invalid, At::span(at, path), msg)
 }
 
 /// A threshold in a custom phase: a pressure, or the name of a controller threshold.
@@ -1167,6 +1290,7 @@ fn controller(
         p_low_pa: atm + 10e3,
         dp_recirc_pa: 10e3,
         dp_buffer_stall_pa: DEFAULT_BUFFER_STALL_PA,
+        p_atm_pa: atm,
     };
     let mut mechanism = Mechanism::Dido;
     let mut pump = (!network.pumps.is_empty()).then(|| PumpHysteresis::paper_default(tank));
@@ -1198,43 +1322,24 @@ fn controller(
     }
     if let Some(p) = &c.p_low {
         th.p_low_pa = ctx.p_abs(p, "controller.p_low")?;
-        if !(th.p_low_pa > atm) {
-            return Err(ctx.invalid(
-                p,
-                "controller.p_low",
-                format!(
-                    "p_low = {} is not allowed; it must be above atmosphere, or venting could never reach it",
-                    text_of(p)
-                ),
-            ));
-        }
     }
-    if th.p_low_pa >= th.p_high_pa {
-        let at = c.p_low.as_ref().or(c.p_high.as_ref());
-        let msg = format!(
-            "p_low = {:.1} kPa must be below p_high = {:.1} kPa (gauge)",
-            (th.p_low_pa - atm) / 1e3,
-            (th.p_high_pa - atm) / 1e3
-        );
-        return Err(match at {
-            Some(s) => ctx.invalid(s, "controller.p_low", msg),
-            None => ctx.err(ErrorKind::Invalid, At::path("controller"), msg),
-        });
+    if let Some(v) = &c.dp {
+        th.dp_recirc_pa = ctx.si(v, Dimension::PressureDifference, "controller.dp")?;
     }
-    for (field, v, slot) in [
-        ("dp", &c.dp, &mut th.dp_recirc_pa),
-        ("dp_buffer_stall", &c.dp_buffer_stall, &mut th.dp_buffer_stall_pa),
-    ] {
-        if let Some(v) = v {
-            *slot = ctx.si(v, Dimension::PressureDifference, &format!("controller.{field}"))?;
-            if !(*slot > 0.0) {
-                return Err(ctx.invalid(
-                    v,
-                    &format!("controller.{field}"),
-                    format!("{field} = {} must be > 0", text_of(v)),
-                ));
-            }
-        }
+    if let Some(v) = &c.dp_buffer_stall {
+        th.dp_buffer_stall_pa = ctx.si(v, Dimension::PressureDifference, "controller.dp_buffer_stall")?;
+    }
+    // The one threshold check (control's), for the file's mechanism and for the mechanisms
+    // whose thresholds the file writes: a `dp` written is meant for IEAR.
+    let mut checked = vec![mechanism];
+    if c.dp.is_some() {
+        checked.push(Mechanism::Iear);
+    }
+    if c.dp_buffer_stall.is_some() {
+        checked.push(Mechanism::Eear);
+    }
+    for m in checked {
+        th.validate(m).map_err(|e| threshold_error(ctx, c, &e))?;
     }
     let pump_on = c.pump.as_ref().is_none_or(|p| *p.get_ref());
     if !pump_on {
@@ -1253,14 +1358,21 @@ fn controller(
             .transpose()?
             .unwrap_or(atm + 125e3);
         pump = Some(PumpHysteresis::new(tank, low, high).map_err(|e| {
-            let at = c.p_tank_low.as_ref().or(c.p_tank_high.as_ref());
+            // The field at fault: the one the rule names, else (order) the one written.
+            let (field, at) = match &e {
+                airloop_control::ControlError::BadParameter {
+                    field: "p_tank_high", ..
+                } => ("p_tank_high", c.p_tank_high.as_ref()),
+                airloop_control::ControlError::BadParameter { .. } => ("p_tank_low", c.p_tank_low.as_ref()),
+                _ => match (&c.p_tank_low, &c.p_tank_high) {
+                    (Some(l), _) => ("p_tank_low", Some(l)),
+                    (None, h) => ("p_tank_high", h.as_ref()),
+                },
+            };
+            let path = format!("controller.{field}");
             match at {
-                Some(s) => ctx.err(
-                    ErrorKind::Invalid,
-                    At::span(span(s), "controller.p_tank_low"),
-                    e.to_string(),
-                ),
-                None => ctx.err(ErrorKind::Invalid, At::path("controller"), e.to_string()),
+                Some(s) => ctx.err(ErrorKind::Invalid, At::span(span(s), path), e.to_string()),
+                None => ctx.err(ErrorKind::Invalid, At::path(path), e.to_string()),
             }
         })?);
     }
@@ -1300,7 +1412,7 @@ fn controller(
         for (i, ph) in c.phase.iter().enumerate() {
             let path = format!("controller.phase[{i}]");
             let mut actions = Vec::new();
-            for (j, a) in ph.actions.iter().enumerate() {
+            for (j, a) in ph.actions.get_ref().iter().enumerate() {
                 let ap = format!("{path}.actions[{j}]");
                 let steps = match (&a.open, &a.until, &a.steps) {
                     (Some(o), Some(u), None) => vec![Step::new(
@@ -1333,8 +1445,24 @@ fn controller(
                 actions,
             ));
         }
-        PhaseController::new(list.clone(), network.nodes.len(), network.valves.len())
-            .map_err(|e| ctx.err(ErrorKind::Controller, At::path("controller.phase"), e.to_string()))?;
+        PhaseController::new(list.clone(), network.nodes.len(), network.valves.len()).map_err(|e| {
+            let at = match e {
+                airloop_control::ControlError::EmptyPhase { phase } => At::span(
+                    span(&c.phase[phase].actions),
+                    format!("controller.phase[{phase}].actions"),
+                ),
+                _ => At::path("controller.phase"),
+            };
+            let msg = match e {
+                airloop_control::ControlError::EmptyPhase { phase } => format!(
+                    "phase `{}` has no action; allowed: at least one action {{ open = PASSAGE, until = [conditions] }} \
+                     (a phase without one ends at once, so its cycles would take no time)",
+                    list[phase].label
+                ),
+                _ => e.to_string(),
+            };
+            ctx.err(ErrorKind::Controller, at, msg)
+        })?;
         phases = Some(list);
     }
     Ok(ControllerSpec {
@@ -1344,6 +1472,61 @@ fn controller(
         stall,
         phases,
     })
+}
+
+/// A threshold error of control's check, pointed at the `[controller]` value at fault (or
+/// the one written that makes it so: `p_low` above a default `p_high`), in gauge kPa.
+fn threshold_error(ctx: &Ctx, c: &RawController, e: &airloop_control::ControlError) -> ConfigError {
+    use airloop_control::{ControlError, ThresholdField as F, ThresholdRule as Rule};
+    let ControlError::BadThreshold { field, value_pa, rule } = *e else {
+        return ctx.err(ErrorKind::Invalid, At::path("controller"), e.to_string());
+    };
+    let value = |f: F| match f {
+        F::PHigh => c.p_high.as_ref(),
+        F::PLow => c.p_low.as_ref(),
+        F::Dp => c.dp.as_ref(),
+        F::DpBufferStall => c.dp_buffer_stall.as_ref(),
+        F::PAtm => None,
+    };
+    let (key, at) = match (field, value(field)) {
+        (_, Some(v)) => (field.key(), Some(v)),
+        (F::PLow, None) => ("p_high", value(F::PHigh)),
+        (f, None) => (f.key(), None),
+    };
+    let atm = ctx.air.p_atm_pa;
+    let gauge = |p: f64| kpa(p - atm);
+    let written = at.map_or_else(|| "the default".to_string(), text_of);
+    let name = field.key();
+    let msg = match rule {
+        Rule::Positive => format!("{name} = {written} is not allowed; it must be a finite number > 0"),
+        Rule::AboveAtmosphere { .. } => {
+            format!("{name} = {written} is not allowed; it must be above atmosphere, or venting could never reach it")
+        }
+        Rule::BelowHigh { p_high_pa } => format!(
+            "{name} = {} kPa must be below p_high = {} kPa (gauge), or a chamber could never be both filled and vented",
+            gauge(value_pa),
+            gauge(p_high_pa)
+        ),
+        Rule::BelowSpan { span_pa } => format!(
+            "{name} = {written} is not allowed; it must be below p_high − p_low = {} kPa: recirculation starts \
+             from that difference, so it would end at once and IEAR would run as DIDO",
+            kpa(span_pa)
+        ),
+    };
+    match at {
+        Some(v) => ctx.err(ErrorKind::Invalid, At::span(span(v), format!("controller.{key}")), msg),
+        None => ctx.err(ErrorKind::Invalid, At::path("controller"), msg),
+    }
+}
+
+/// kPa with one decimal, or engineering form when that would be long (`1.0e297`).
+fn kpa(pa: f64) -> String {
+    let k = pa / 1e3;
+    if k.is_finite() && k.abs() < 1e7 {
+        format!("{k:.1}")
+    } else {
+        airloop_control::Num(k).to_string()
+    }
 }
 
 fn simulation(ctx: &Ctx, s: Option<&RawSimulation>) -> R<Options> {
@@ -1435,10 +1618,10 @@ fn simulation(ctx: &Ctx, s: Option<&RawSimulation>) -> R<Options> {
         o.atol_pa = ctx.si(a, Dimension::PressureDifference, "simulation.atol")?;
     }
     if let Some(h) = &s.h_max {
-        o.tolerances.h_max_s = ctx.si(h, Dimension::Time, "simulation.h_max")?;
+        o.tolerances.h_max_s = ctx.positive_si(h, Dimension::Time, "simulation.h_max")?;
     }
     if let Some(h) = &s.h_min {
-        o.tolerances.h_min_s = ctx.si(h, Dimension::Time, "simulation.h_min")?;
+        o.tolerances.h_min_s = ctx.positive_si(h, Dimension::Time, "simulation.h_min")?;
     }
     if let Some(k) = s.keep_cycle_times {
         o.keep_cycle_times = k;

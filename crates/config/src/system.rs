@@ -1,4 +1,4 @@
-use airloop_control::{Layout, Mechanism, Phase, PumpHysteresis, StallConfig, Thresholds};
+use airloop_control::{Layout, Mechanism, Phase, PhaseController, PumpHysteresis, StallConfig, Thresholds};
 use airloop_engine::Options;
 use airloop_model::Network;
 
@@ -7,13 +7,32 @@ use airloop_model::Network;
 pub struct ControllerSpec {
     /// The mechanism `airloop run` uses when none is given.
     pub mechanism: Mechanism,
-    /// Working point: p_high, p_low, Δp (absolute Pa / Pa).
+    /// Working point: p_high, p_low (absolute Pa), Δp (Pa), with the system's atmosphere.
     pub thresholds: Thresholds,
     /// Pump hysteresis on the tank (120 / 125 kPa by default); `None` leaves the pump off.
     pub pump: Option<PumpHysteresis>,
     pub stall: StallConfig,
     /// A custom phase list; when set it replaces the templates.
     pub phases: Option<Vec<Phase>>,
+}
+
+/// What a controller runs: the file's own phase list, or a mechanism's template.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Program {
+    /// The `[[controller.phase]]` list (its thresholds were resolved at load time).
+    Custom,
+    /// The mechanism's template on the system's layout.
+    Template(Mechanism),
+}
+
+impl Program {
+    /// `custom`, or the mechanism's name: the label of a result row.
+    pub fn label(&self) -> &'static str {
+        match self {
+            Program::Custom => "custom",
+            Program::Template(m) => m.as_str(),
+        }
+    }
 }
 
 /// A fully resolved system: everything in SI, every default filled in.
@@ -30,31 +49,47 @@ pub struct System {
 }
 
 impl System {
-    /// The controller of this system under `mechanism` at `thresholds`: the custom phase
-    /// list if the file gives one (its thresholds were resolved at load time, so `mechanism`
-    /// and `thresholds` do not apply to it), else the mechanism's template on
-    /// [`layout`](System::layout); with the system's pump hysteresis and stall rule.
-    pub fn controller_for(
-        &self,
-        mechanism: Mechanism,
-        thresholds: &Thresholds,
-    ) -> Result<airloop_control::PhaseController, crate::ConfigError> {
-        use airloop_control::PhaseController;
+    /// What runs when nothing else is asked for: the custom list if the file has one, else
+    /// the template of its mechanism.
+    pub fn default_program(&self) -> Program {
+        match self.controller.phases {
+            Some(_) => Program::Custom,
+            None => Program::Template(self.controller.mechanism),
+        }
+    }
+
+    /// The one place a controller is built: `program` at `thresholds` (absolute; they do not
+    /// apply to a custom list), with the system's pump hysteresis and stall rule.
+    pub fn controller(&self, program: Program, thresholds: &Thresholds) -> Result<PhaseController, crate::ConfigError> {
         let err = |e: airloop_control::ControlError| crate::ConfigError {
             kind: crate::ErrorKind::Controller,
             file: self.name.clone(),
             line: None,
             column: None,
-            path: Some(if self.controller.phases.is_some() {
-                "controller.phase".into()
-            } else {
-                format!("controller (mechanism {mechanism})")
+            path: Some(match program {
+                Program::Custom => "controller.phase".into(),
+                Program::Template(m) => format!("controller (mechanism {m})"),
             }),
-            message: format!("cannot build the controller: {e}"),
+            message: format!(
+                "cannot build the controller: {}",
+                crate::names::control_message(&e, self)
+            ),
         };
-        let ctl = match &self.controller.phases {
-            Some(p) => PhaseController::new(p.clone(), self.network.nodes.len(), self.network.valves.len()),
-            None => PhaseController::from_template(mechanism, &self.layout, thresholds),
+        let ctl = match (program, &self.controller.phases) {
+            (Program::Custom, Some(p)) => {
+                PhaseController::new(p.clone(), self.network.nodes.len(), self.network.valves.len())
+            }
+            (Program::Custom, None) => {
+                return Err(crate::ConfigError {
+                    kind: crate::ErrorKind::Controller,
+                    file: self.name.clone(),
+                    line: None,
+                    column: None,
+                    path: Some("controller.phase".into()),
+                    message: "the system has no custom phase list ([[controller.phase]])".into(),
+                });
+            }
+            (Program::Template(m), _) => PhaseController::from_template(m, &self.layout, thresholds),
         }
         .map_err(err)?;
         ctl.with_pump(self.controller.pump.clone())
@@ -63,15 +98,32 @@ impl System {
             .map_err(err)
     }
 
-    /// The mechanisms this system's layout can run: DIDO always, IEAR and IEAR+EEAR with
-    /// links, EEAR with a buffer and buffer outlets on every chamber (checked by building).
+    /// The controller of this system under `mechanism` at `thresholds`: the custom phase
+    /// list if the file gives one (see [`controller`](Self::controller) to choose), else
+    /// the mechanism's template.
+    pub fn controller_for(
+        &self,
+        mechanism: Mechanism,
+        thresholds: &Thresholds,
+    ) -> Result<PhaseController, crate::ConfigError> {
+        let program = match self.controller.phases {
+            Some(_) => Program::Custom,
+            None => Program::Template(mechanism),
+        };
+        self.controller(program, thresholds)
+    }
+
+    /// The mechanism templates this system's layout can run: DIDO always, IEAR and
+    /// IEAR+EEAR with links, EEAR with a buffer and buffer outlets on every chamber. This
+    /// is structure only: a working point that does not suit a mechanism is an error when
+    /// it runs, not a mechanism silently left out.
     pub fn mechanisms(&self) -> Vec<Mechanism> {
-        if self.controller.phases.is_some() {
-            return vec![self.controller.mechanism];
-        }
+        let l = &self.layout;
+        let links = !l.links.is_empty();
+        let buffer = l.buffer.is_some() && l.chambers.iter().all(|c| c.buffer_outlet.is_some());
         Mechanism::ALL
             .into_iter()
-            .filter(|m| self.controller_for(*m, &self.controller.thresholds).is_ok())
+            .filter(|m| (!m.recirculates() || links) && (!m.uses_buffer() || buffer))
             .collect()
     }
 }

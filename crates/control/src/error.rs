@@ -3,6 +3,49 @@
 
 use core::fmt;
 
+use crate::mechanism::{ThresholdField, ThresholdRule};
+
+/// A number in messages: positional when short (`176325`, `0.05`), engineering form
+/// otherwise (`1.0e300`, `-4.2e-12`), never hundreds of digits.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Num(pub f64);
+
+impl fmt::Display for Num {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        let a = x.abs();
+        if !x.is_finite() || a == 0.0 || (1e-4..1e7).contains(&a) {
+            return write!(f, "{x}");
+        }
+        // `{:e}` is the shortest round-trip mantissa; write `1e300` as `1.0e300`.
+        let mut buf = [0u8; 40];
+        let mut w = Buf { buf: &mut buf, len: 0 };
+        fmt::write(&mut w, format_args!("{x:e}"))?;
+        let s = core::str::from_utf8(&w.buf[..w.len]).map_err(|_| fmt::Error)?;
+        match s.split_once('e') {
+            Some((m, e)) if !m.contains('.') => write!(f, "{m}.0e{e}"),
+            _ => f.write_str(s),
+        }
+    }
+}
+
+struct Buf<'a> {
+    buf: &'a mut [u8],
+    len: usize,
+}
+
+impl fmt::Write for Buf<'_> {
+    fn write_str(&mut self, s: &str) -> fmt::Result {
+        let end = self.len + s.len();
+        if end > self.buf.len() {
+            return Err(fmt::Error);
+        }
+        self.buf[self.len..end].copy_from_slice(s.as_bytes());
+        self.len = end;
+        Ok(())
+    }
+}
+
 /// A controller or template that cannot be built, naming the offending item and what is allowed.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ControlError {
@@ -39,8 +82,14 @@ pub enum ControlError {
         value: f64,
         allowed: &'static str,
     },
-    /// `p_low >= p_high`: a chamber could never be both filled and vented.
-    ThresholdOrder { p_low_pa: f64, p_high_pa: f64 },
+    /// A working-point threshold breaks its rule ([`crate::Thresholds::validate`]).
+    BadThreshold {
+        field: ThresholdField,
+        value_pa: f64,
+        rule: ThresholdRule,
+    },
+    /// A phase with no action would end at once: a cycle of such phases takes no time.
+    EmptyPhase { phase: usize },
     /// Pump hysteresis with `p_on_below >= p_off_above`.
     PumpThresholdOrder { p_on_below_pa: f64, p_off_above_pa: f64 },
     /// The pump's tank sensor node does not exist.
@@ -114,11 +163,36 @@ impl fmt::Display for ControlError {
                  finite number"
             ),
             BadParameter { field, value, allowed } => {
-                write!(f, "{field} = {value} is not allowed; it must be {allowed}")
+                write!(f, "{field} = {} is not allowed; it must be {allowed}", Num(value))
             }
-            ThresholdOrder { p_low_pa, p_high_pa } => write!(
+            BadThreshold { field, value_pa, rule } => {
+                let v = Num(value_pa);
+                let key = field.key();
+                let kind = if field.is_pressure() { " (absolute)" } else { "" };
+                write!(f, "{key} = {v} Pa{kind} is not allowed; it must be ")?;
+                match rule {
+                    ThresholdRule::Positive => write!(f, "a finite number > 0"),
+                    ThresholdRule::AboveAtmosphere { p_atm_pa } => write!(
+                        f,
+                        "above the atmosphere ({} Pa absolute), or venting could never reach it",
+                        Num(p_atm_pa)
+                    ),
+                    ThresholdRule::BelowHigh { p_high_pa } => write!(
+                        f,
+                        "below p_high = {} Pa (absolute), or a chamber could never be both filled and vented",
+                        Num(p_high_pa)
+                    ),
+                    ThresholdRule::BelowSpan { span_pa } => write!(
+                        f,
+                        "below p_high − p_low = {} Pa, or recirculation would end at once and IEAR be DIDO",
+                        Num(span_pa)
+                    ),
+                }
+            }
+            EmptyPhase { phase } => write!(
                 f,
-                "p_low = {p_low_pa} Pa must be below p_high = {p_high_pa} Pa (absolute)"
+                "phase {phase} has no action; a phase needs at least one action \
+                 (`open` a valve `until` a condition), or it would end at once"
             ),
             PumpThresholdOrder {
                 p_on_below_pa,

@@ -79,8 +79,11 @@ pub mod stall;
 use alloc::vec::Vec;
 
 pub use controller::PhaseController;
-pub use error::ControlError;
-pub use mechanism::{ChamberPorts, DEFAULT_BUFFER_STALL_PA, Layout, Link, Mechanism, Thresholds, UnknownMechanism};
+pub use error::{ControlError, Num};
+pub use mechanism::{
+    ChamberPorts, DEFAULT_BUFFER_STALL_PA, Layout, Link, Mechanism, ThresholdField, ThresholdRule, Thresholds,
+    UnknownMechanism,
+};
 pub use phase::{Action, Phase, Step};
 pub use pump::PumpHysteresis;
 pub use stall::StallConfig;

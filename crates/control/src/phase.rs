@@ -103,6 +103,10 @@ pub(crate) fn validate(phases: &[Phase], n_nodes: usize, n_valves: usize) -> Res
         return Err(ControlError::NoPhases);
     }
     for (phase, ph) in phases.iter().enumerate() {
+        // An action without steps is done at once; a phase of only such actions would be too.
+        if ph.actions.iter().all(|a| a.steps.is_empty()) {
+            return Err(ControlError::EmptyPhase { phase });
+        }
         for (action, act) in ph.actions.iter().enumerate() {
             for (step, st) in act.steps.iter().enumerate() {
                 if st.until.is_empty() {

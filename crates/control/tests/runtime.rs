@@ -290,7 +290,6 @@ fn phase_list_whose_conditions_all_hold_advances_one_cycle_per_update() {
     let phases = vec![
         Phase::new("a", vec![Action::single(0, always)]),
         Phase::new("b", vec![Action::single(1, always), Action::default()]),
-        Phase::new("empty", Vec::new()),
     ];
     let mut ctl = PhaseController::new(phases, 1, 2).unwrap();
     let mut cmd = ctl.commands();

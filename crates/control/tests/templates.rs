@@ -3,7 +3,8 @@
 mod common;
 
 use airloop_control::{
-    Action, Condition, ControlError, Controller, Layout, Mechanism, Phase, PhaseController, Thresholds,
+    Action, Condition, ControlError, Controller, Layout, Mechanism, Phase, PhaseController, ThresholdField,
+    ThresholdRule, Thresholds,
 };
 use common::{g, layout, open};
 
@@ -316,12 +317,25 @@ fn template_errors_name_the_problem() {
 
     let inverted = Thresholds::from_gauge_kpa(10.0, 75.0, 10.0);
     let e = Mechanism::Dido.phases(&layout(2), &inverted).unwrap_err();
-    assert!(matches!(e, ControlError::ThresholdOrder { .. }));
+    assert!(
+        matches!(
+            e,
+            ControlError::BadThreshold {
+                field: ThresholdField::PLow,
+                rule: ThresholdRule::BelowHigh { .. },
+                ..
+            }
+        ),
+        "{e}"
+    );
     assert!(e.to_string().contains("176325"), "{e}");
     let below_atm = Thresholds::from_gauge_kpa(75.0, 0.0, 10.0);
     assert!(matches!(
         Mechanism::Dido.phases(&layout(2), &below_atm),
-        Err(ControlError::BadParameter { field: "p_low_pa", .. })
+        Err(ControlError::BadThreshold {
+            field: ThresholdField::PLow,
+            ..
+        })
     ));
     let no_dp = Thresholds::from_gauge_kpa(75.0, 10.0, 0.0);
     assert!(Mechanism::Dido.phases(&layout(2), &no_dp).is_ok());
@@ -329,8 +343,9 @@ fn template_errors_name_the_problem() {
     assert!(
         matches!(
             e,
-            ControlError::BadParameter {
-                field: "dp_recirc_pa",
+            ControlError::BadThreshold {
+                field: ThresholdField::Dp,
+                rule: ThresholdRule::Positive,
                 ..
             }
         ),

@@ -2,8 +2,8 @@ use airloop_analysis::{
     Assessment, EnergyAccount, IndicatorConfig, PassageFlow, PassageRole, PumpPower, Record, SteadyConfig, analyze,
     energy_account,
 };
-use airloop_config::{ControllerSpec, System};
-use airloop_control::{Mechanism, PumpHysteresis, StallConfig, Thresholds, gauge_kpa_to_abs_pa};
+use airloop_config::{ControllerSpec, Program, System};
+use airloop_control::{Mechanism, PumpHysteresis, StallConfig, Thresholds};
 use airloop_engine::{Options, Outcome, SimError, StallReport, Trace, simulate};
 use serde::Serialize;
 
@@ -11,11 +11,16 @@ use serde::Serialize;
 #[derive(Clone, Debug)]
 pub struct Experiment {
     pub mechanism: Mechanism,
-    /// Gauge pressures, Pa.
+    /// Run the system's custom phase list (`[[controller.phase]]`) instead of the template
+    /// of `mechanism`; the working point then does not apply (the list has its own).
+    pub custom: bool,
+    /// Gauge pressures against [`p_atm_pa`](Self::p_atm_pa), Pa.
     pub p_high_pa: f64,
     pub p_low_pa: f64,
     /// Recirculation stop difference (IEAR), Pa.
     pub dp_pa: f64,
+    /// The atmosphere the gauge pressures are read against: the system's `[air] p_atm`.
+    pub p_atm_pa: f64,
     pub options: Options,
     /// Trailing window the indicators average over, s (the paper's 20 s).
     pub window_s: f64,
@@ -26,15 +31,17 @@ pub struct Experiment {
 }
 
 impl Experiment {
-    /// The system's own working point and run options, with `mechanism`.
+    /// The system's own working point and run options, with `mechanism`; the system's
+    /// custom phase list if it has one.
     pub fn from_system(system: &System, mechanism: Mechanism) -> Self {
         let th = &system.controller.thresholds;
-        let atm = system.network.air.p_atm_pa;
         Experiment {
             mechanism,
-            p_high_pa: th.p_high_pa - atm,
-            p_low_pa: th.p_low_pa - atm,
+            custom: system.controller.phases.is_some(),
+            p_high_pa: th.p_high_gauge_pa(),
+            p_low_pa: th.p_low_gauge_pa(),
             dp_pa: th.dp_recirc_pa,
+            p_atm_pa: th.p_atm_pa,
             options: system.simulation.clone(),
             window_s: 20.0,
             indicator_rate_hz: 1000.0,
@@ -42,13 +49,24 @@ impl Experiment {
         }
     }
 
-    fn thresholds(&self, base: &Thresholds) -> Thresholds {
-        Thresholds {
-            p_high_pa: gauge_kpa_to_abs_pa(self.p_high_pa / 1e3),
-            p_low_pa: gauge_kpa_to_abs_pa(self.p_low_pa / 1e3),
-            dp_recirc_pa: self.dp_pa,
-            ..*base
+    /// What the controller runs.
+    pub fn program(&self) -> Program {
+        if self.custom {
+            Program::Custom
+        } else {
+            Program::Template(self.mechanism)
         }
+    }
+
+    /// The absolute thresholds of this working point: the system's (δ_stall, atmosphere),
+    /// with p_high and p_low converted from gauge against the same atmosphere they were
+    /// read against.
+    pub fn thresholds(&self, system: &System) -> Thresholds {
+        Thresholds {
+            p_atm_pa: self.p_atm_pa,
+            ..system.controller.thresholds
+        }
+        .with_gauge_pa(self.p_high_pa, self.p_low_pa, self.dp_pa)
     }
 }
 
@@ -108,38 +126,20 @@ pub enum LabError {
     Analysis(#[from] airloop_analysis::AnalysisError),
 }
 
-/// The mechanisms a system's layout supports: DIDO always, IEAR with links, EEAR with a buffer.
+/// The mechanisms a system's layout supports ([`System::mechanisms`]).
 pub fn mechanisms_of(system: &System) -> Vec<Mechanism> {
-    let l = &system.layout;
-    let links = !l.links.is_empty();
-    let buffer = l.buffer.is_some() && l.chambers.iter().all(|c| c.buffer_outlet.is_some());
-    Mechanism::ALL
-        .into_iter()
-        .filter(|m| (!m.recirculates() || links) && (!m.uses_buffer() || buffer))
-        .collect()
+    system.mechanisms()
 }
 
-/// Builds the controller of `exp` for `system`.
+/// Builds the controller of `exp` for `system` (through [`System::controller`], the one
+/// place controllers are built).
 fn controller(system: &System, exp: &Experiment) -> Result<airloop_control::PhaseController, LabError> {
-    let spec: &ControllerSpec = &system.controller;
-    let err = |e: airloop_control::ControlError| LabError::Controller {
-        mechanism: exp.mechanism.as_str().into(),
-        reason: e.to_string(),
-    };
-    let th = exp.thresholds(&spec.thresholds);
-    let ctl = match &spec.phases {
-        Some(phases) => airloop_control::PhaseController::new(
-            phases.clone(),
-            system.network.nodes.len(),
-            system.network.valves.len(),
-        )
-        .map_err(err)?,
-        None => airloop_control::PhaseController::from_template(exp.mechanism, &system.layout, &th).map_err(err)?,
-    };
-    ctl.with_pump(spec.pump.clone())
-        .map_err(err)?
-        .with_stall(spec.stall)
-        .map_err(err)
+    system
+        .controller(exp.program(), &exp.thresholds(system))
+        .map_err(|e| LabError::Controller {
+            mechanism: exp.program().label().into(),
+            reason: e.message,
+        })
 }
 
 /// Runs `exp` on `system` and computes its indicators over the trailing window.
@@ -154,9 +154,9 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         opts.record_from_s = (opts.duration_s - (1.5 * exp.window_s + 10.0).max(0.5 * opts.duration_s)).max(0.0);
     }
     let outcome = simulate(&system.network, &mut ctl, &opts)?;
-    let recirc = exp.mechanism.recirculates();
+    let recirc = !exp.custom && exp.mechanism.recirculates();
     let mut row = ResultRow {
-        mechanism: exp.mechanism.as_str().into(),
+        mechanism: exp.program().label().into(),
         p_high_kpa: exp.p_high_pa / 1e3,
         p_low_kpa: exp.p_low_pa / 1e3,
         dp_kpa: recirc.then_some(exp.dp_pa / 1e3),

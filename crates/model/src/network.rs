@@ -86,6 +86,8 @@ pub struct Network {
 pub struct InvalidNetwork {
     pub what: String,
     pub reason: String,
+    /// The parameter at fault, structured, when one parameter is (relative to `what`).
+    pub invalid: Option<crate::pump::InvalidValue>,
 }
 
 impl Network {
@@ -101,7 +103,13 @@ impl Network {
 
     /// Checks indices, parameters and that every chamber belongs to exactly one actuator.
     pub fn validate(&self) -> Result<(), InvalidNetwork> {
-        let bad = |what: String, reason: String| Err(InvalidNetwork { what, reason });
+        let bad = |what: String, reason: String| {
+            Err(InvalidNetwork {
+                what,
+                reason,
+                invalid: None,
+            })
+        };
         let n = self.nodes.len();
         if n == 0 {
             return bad("nodes".into(), "a network needs at least one node".into());
@@ -216,8 +224,13 @@ impl Network {
             if p.outlet >= n || !port_ok(&p.inlet) || p.inlet == Port::Node(p.outlet) {
                 return bad(what, "inlet and outlet must be distinct existing ports".into());
             }
-            p.flow.validate("flow").or_else(|e| bad(what.clone(), e))?;
-            p.power.validate("power").or_else(|e| bad(what.clone(), e))?;
+            if let Err(e) = p.validate() {
+                return Err(InvalidNetwork {
+                    what,
+                    reason: e.to_string(),
+                    invalid: Some(e),
+                });
+            }
         }
         Ok(())
     }

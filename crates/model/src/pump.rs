@@ -40,45 +40,105 @@ impl Curve {
         }
     }
 
-    pub fn validate(&self, what: &str) -> Result<(), String> {
+    /// Checks the curve's parameters; the error names the field (relative to the curve:
+    /// `at_zero`, `coefficients[1]`, `values[2]`), its value and what is allowed.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        let bad = |field: String, value: f64, allowed: &str| Err(InvalidValue::new(field, value, allowed));
         match self {
             Curve::Linear { at_zero, zero_at_pa } => {
                 if !(at_zero.is_finite() && *at_zero >= 0.0) {
-                    return Err(format!(
-                        "{what}: value at zero pressure {at_zero} must be finite and ≥ 0"
-                    ));
+                    return bad("at_zero".into(), *at_zero, "finite and ≥ 0");
                 }
                 if !(zero_at_pa.is_finite() && *zero_at_pa > 0.0) {
-                    return Err(format!("{what}: zero_at = {zero_at_pa} Pa must be positive"));
+                    return bad("zero_at".into(), *zero_at_pa, "finite and > 0 Pa (gauge)");
                 }
             }
             Curve::Polynomial { coefficients } => {
-                if coefficients.is_empty() || coefficients.iter().any(|c| !c.is_finite()) {
-                    return Err(format!("{what}: polynomial needs at least one finite coefficient"));
+                if coefficients.is_empty() {
+                    return bad("coefficients".into(), f64::NAN, "at least one coefficient");
+                }
+                if let Some((i, c)) = coefficients.iter().enumerate().find(|(_, c)| !c.is_finite()) {
+                    return bad(format!("coefficients[{i}]"), *c, "finite");
                 }
             }
             Curve::Table { rise_pa, values } => {
                 if rise_pa.len() < 2 || rise_pa.len() != values.len() {
-                    return Err(format!(
-                        "{what}: a table needs ≥ 2 points and as many values as pressures ({} vs {})",
-                        rise_pa.len(),
-                        values.len()
-                    ));
+                    return bad(
+                        "values".into(),
+                        values.len() as f64,
+                        &format!("≥ 2 points, as many values as pressures ({})", rise_pa.len()),
+                    );
                 }
-                if let Some(w) = rise_pa.windows(2).find(|w| !(w[1] > w[0])) {
-                    return Err(format!(
-                        "{what}: table pressures must increase strictly ({} then {})",
-                        w[0], w[1]
-                    ));
+                if let Some(i) = (1..rise_pa.len()).find(|&i| !(rise_pa[i] > rise_pa[i - 1])) {
+                    return bad(
+                        format!("rise_pa[{i}]"),
+                        rise_pa[i],
+                        &format!(
+                            "above the pressure before it ({} Pa): pressures increase strictly",
+                            rise_pa[i - 1]
+                        ),
+                    );
                 }
-                if let Some(v) = values.iter().find(|v| !(v.is_finite() && **v >= 0.0)) {
-                    return Err(format!("{what}: table value {v} must be finite and ≥ 0"));
+                if let Some((i, v)) = values.iter().enumerate().find(|(_, v)| !(v.is_finite() && **v >= 0.0)) {
+                    return bad(format!("values[{i}]"), *v, "finite and ≥ 0");
                 }
             }
         }
         Ok(())
     }
+
+    /// The largest pressure rise the curve describes a delivery at: the dead head of a
+    /// line, the last point of a table; `None` for a polynomial.
+    fn dead_head_pa(&self) -> Option<f64> {
+        match self {
+            Curve::Linear { zero_at_pa, .. } => Some(*zero_at_pa),
+            Curve::Table { rise_pa, .. } => rise_pa.last().copied(),
+            Curve::Polynomial { .. } => None,
+        }
+    }
 }
+
+/// A parameter outside what the model allows: which one, its value, what is allowed. The
+/// config crate maps `field` back to the file's key and its line and column.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field} = {} is not allowed; allowed: {allowed}", short(*value))]
+pub struct InvalidValue {
+    /// Path of the parameter relative to the validated item, e.g. `power.coefficients[1]`.
+    pub field: String,
+    pub value: f64,
+    pub allowed: String,
+}
+
+impl InvalidValue {
+    pub fn new(field: impl Into<String>, value: f64, allowed: impl Into<String>) -> Self {
+        InvalidValue {
+            field: field.into(),
+            value,
+            allowed: allowed.into(),
+        }
+    }
+
+    /// The same error with `prefix.` before its field.
+    pub fn within(self, prefix: &str) -> Self {
+        InvalidValue {
+            field: format!("{prefix}.{}", self.field),
+            ..self
+        }
+    }
+}
+
+/// A number for a message: positional when short, else engineering form (`1e300`).
+fn short(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e7).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// Pressure rise up to which a power polynomial must stay ≥ 0 when the flow curve gives no
+/// dead head: 1 MPa, beyond any pump the model is used for.
+const POWER_CHECK_MAX_RISE_PA: f64 = 1e6;
 
 /// How the pump's flow and power depend on its inlet pressure when it draws from a buffer
 /// (EEAR). INFERRED (docs/model.md §7), configurable.
@@ -110,6 +170,48 @@ pub struct Pump {
 }
 
 impl Pump {
+    /// Checks both curves, and that the electric power is ≥ 0 over the pressure rises the
+    /// pump delivers at (0 to the flow curve's dead head): [`Curve::eval`] clamps a
+    /// polynomial at 0, so a negative power would silently count as no power at all.
+    pub fn validate(&self) -> Result<(), InvalidValue> {
+        self.flow.validate().map_err(|e| e.within("flow"))?;
+        self.power.validate().map_err(|e| e.within("power"))?;
+        if let Curve::Polynomial { coefficients: c } = &self.power {
+            let raw = |r: f64| c.iter().rev().fold(0.0, |acc, k| acc * r + k);
+            if raw(0.0) < 0.0 {
+                return Err(InvalidValue::new(
+                    "power.coefficients[0]",
+                    c[0],
+                    "≥ 0 W: the power at zero pressure rise",
+                ));
+            }
+            let r_max = self.flow.dead_head_pa().unwrap_or(POWER_CHECK_MAX_RISE_PA);
+            // Ends and 256 points between: exact for a line, dense enough for a fitted cubic.
+            let n = 256;
+            if let Some(r) = (0..=n)
+                .map(|i| r_max * f64::from(i) / f64::from(n))
+                .find(|r| raw(*r) < 0.0)
+            {
+                return Err(match c.as_slice() {
+                    [p0, slope] => InvalidValue::new(
+                        "power.coefficients[1]",
+                        *slope,
+                        format!(
+                            "a slope ≥ {:e} W/Pa, so that the power stays ≥ 0 up to the dead head at {r_max:e} Pa",
+                            -p0 / r_max
+                        ),
+                    ),
+                    _ => InvalidValue::new(
+                        "power.coefficients",
+                        raw(r),
+                        format!("a power ≥ 0 W at every rise from 0 to {r_max:e} Pa (it is negative at {r:e} Pa)"),
+                    ),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// Pressure rise the curves are read at.
     #[inline]
     fn rise(&self, p_in: f64, p_out: f64, p_atm: f64) -> f64 {

@@ -37,8 +37,8 @@ pub struct AnalyzeArgs {
     /// Trailing window the indicators average over (s, ms, min)
     #[arg(long, value_name = "T", value_parser = units::duration_s, default_value = "20s")]
     pub window: f64,
-    /// Mechanism the log was measured under, for the record (dido, iear, …)
-    #[arg(long)]
+    /// Mechanism the log was measured under, for the record: dido, iear, eear, iear+eear, custom
+    #[arg(long, value_parser = super::parse_mechanism_label)]
     pub mechanism: Option<String>,
 }
 

@@ -7,12 +7,14 @@ use airloop_lab::{RunResult, compare};
 use clap::Args;
 
 use super::{
-    PlotFormat, Result, RunSettings, change_pct, checked_mechanisms, experiment, label, num, parse_mechanism,
-    print_json,
+    Given, PlotFormat, Result, RunSettings, change_pct, check_experiment, checked_mechanisms, experiment_of, label,
+    num, parse_mechanism, print_json,
 };
 use crate::figures::write_run_plots;
 use crate::systems::{self, DEFAULT_SYSTEM};
 use crate::units::{self, kpa};
+use airloop_config::Program;
+use airloop_lab::{Experiment, ResultRow};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -29,7 +31,7 @@ pub const DEFAULT_OUT: &str = "airloop-out";
 pub struct CompareArgs {
     /// System: an embedded name (see `airloop systems`) or a system file [default: double_bellows]
     pub system: Option<String>,
-    /// Mechanisms, comma-separated: dido, iear, eear, iear+eear [default: all the system supports]
+    /// Mechanisms, comma-separated: dido, iear, eear, iear+eear [default: all the system supports; a system with its own phase list runs that list only]
     #[arg(long, value_delimiter = ',', value_parser = parse_mechanism)]
     pub mechanism: Vec<Mechanism>,
     /// Inflation threshold p_high, gauge (Pa, kPa, bar) [default: the system's]
@@ -54,23 +56,55 @@ pub struct CompareArgs {
 pub fn run(args: &CompareArgs, json: bool) -> Result<()> {
     let name = args.system.as_deref().unwrap_or(DEFAULT_SYSTEM);
     let system = systems::load(name)?;
-    let mechanisms = checked_mechanisms(&system, &args.mechanism)?;
-    let mut base = experiment(&system, Mechanism::Dido, args.p_high, args.dp, &args.settings)?;
+    // A file's own phase list runs once, as `custom`; the templates only when asked for.
+    let custom = args.mechanism.is_empty() && system.default_program() == Program::Custom;
+    let mechanisms = if custom {
+        Vec::new()
+    } else {
+        checked_mechanisms(&system, &args.mechanism)?
+    };
+    let first = match mechanisms.first() {
+        Some(m) => Program::Template(*m),
+        None => Program::Custom,
+    };
+    let mut base = experiment_of(&system, first, args.p_high, args.dp, &args.settings)?;
     base.full_trace = !args.no_plots;
+    let given = Given {
+        p_high: args.p_high.is_some(),
+        p_low: args.settings.p_low.is_some(),
+        dp: args.dp.is_some(),
+    };
+    for m in &mechanisms {
+        check_experiment(
+            &system,
+            &Experiment {
+                mechanism: *m,
+                ..base.clone()
+            },
+            *m,
+            given,
+        )?;
+    }
+    let labels: Vec<String> = if custom {
+        vec![label(Program::Custom.label())]
+    } else {
+        mechanisms.iter().map(|m| label(m.as_str())).collect()
+    };
     if !json {
+        let each = if labels.len() > 1 { " each" } else { "" };
         eprintln!(
-            "running {} on {name} for {} s each…",
-            mechanisms
-                .iter()
-                .map(|m| label(m.as_str()))
-                .collect::<Vec<_>>()
-                .join(", "),
+            "running {} on {name} for {} s{each}…",
+            labels.join(", "),
             base.options.duration_s
         );
     }
     let mut runs: Vec<RunResult> = Vec::new();
-    for (m, r) in mechanisms.iter().zip(compare(&system, &mechanisms, &base)) {
-        runs.push(r.map_err(|e| format!("{}: {e}", label(m.as_str())))?);
+    if custom {
+        runs.push(airloop_lab::run(&system, &base).map_err(|e| format!("{}: {e}", labels[0]))?);
+    } else {
+        for (m, r) in mechanisms.iter().zip(compare(&system, &mechanisms, &base)) {
+            runs.push(r.map_err(|e| format!("{}: {e}", label(m.as_str())))?);
+        }
     }
     let written = if args.no_plots {
         Vec::new()
@@ -91,14 +125,26 @@ pub fn run(args: &CompareArgs, json: bool) -> Result<()> {
         return Ok(());
     }
     println!("{name}: {}", system.description);
-    println!(
-        "p_high = {} kPa, p_low = {} kPa, Δp = {} kPa (IEAR); {} s per run, indicators over the last {} s",
-        kpa(base.p_high_pa),
-        kpa(base.p_low_pa),
-        kpa(base.dp_pa),
-        base.options.duration_s,
-        base.window_s
-    );
+    if custom {
+        println!(
+            "its own phase list ([[controller.phase]]); {} s, indicators over the last {}",
+            base.options.duration_s,
+            windows(&rows)
+        );
+    } else {
+        let dp = if mechanisms.iter().any(|m| m.recirculates()) {
+            format!(", Δp = {} kPa (IEAR)", kpa(base.dp_pa))
+        } else {
+            String::new()
+        };
+        println!(
+            "p_high = {} kPa, p_low = {} kPa{dp}; {} s per run, indicators over the last {}",
+            kpa(base.p_high_pa),
+            kpa(base.p_low_pa),
+            base.options.duration_s,
+            windows(&rows)
+        );
+    }
     println!();
     let dido = rows.iter().find(|r| r.mechanism == Mechanism::Dido.as_str());
     println!(
@@ -145,4 +191,56 @@ pub fn run(args: &CompareArgs, json: bool) -> Result<()> {
         println!("plots written to {dir}/: {}", files.join(", "));
     }
     Ok(())
+}
+
+/// The indicator windows of the rows as they were used (a slow actuator's is widened to its
+/// last cycles): `20 s`, or `46 s (DIDO), 34 s (IEAR)` when they differ.
+fn windows(rows: &[ResultRow]) -> String {
+    let s = |w: f64| format!("{} s", num(w, if w.fract() == 0.0 { 0 } else { 1 }));
+    match rows.first() {
+        Some(r0) if rows.iter().all(|r| s(r.window_s) == s(r0.window_s)) => s(r0.window_s),
+        _ => rows
+            .iter()
+            .map(|r| format!("{} ({})", s(r.window_s), label(&r.mechanism)))
+            .collect::<Vec<_>>()
+            .join(", "),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(mechanism: &str, window_s: f64) -> ResultRow {
+        ResultRow {
+            mechanism: mechanism.into(),
+            p_high_kpa: 75.0,
+            p_low_kpa: 10.0,
+            dp_kpa: None,
+            steady: true,
+            frequency_hz: 1.0,
+            tank_pressure_kpa: 100.0,
+            valves_on_avg: 1.0,
+            valve_power_w: 1.0,
+            pump_power_w: 1.0,
+            power_w: 2.0,
+            energy_mwh_per_cycle: 1.0,
+            exergy_supplied_mwh_per_cycle: 0.0,
+            exergy_recirculated_mwh_per_cycle: 0.0,
+            exergy_exhaust_lost_mwh_per_cycle: 0.0,
+            window_s,
+            cycles: 10,
+            note: None,
+        }
+    }
+
+    #[test]
+    fn the_header_gives_the_windows_the_indicators_used() {
+        assert_eq!(windows(&[row("dido", 20.0), row("iear", 20.0)]), "20 s");
+        // The quadruped's slow cycles widen each window to its last four cycles.
+        assert_eq!(
+            windows(&[row("dido", 46.3), row("iear", 34.0)]),
+            "46.3 s (DIDO), 34 s (IEAR)"
+        );
+    }
 }

@@ -22,8 +22,8 @@ pub use run::RunArgs;
 pub use show::ShowArgs;
 pub use sweep::SweepArgs;
 
-use airloop_config::System;
-use airloop_control::Mechanism;
+use airloop_config::{Program, System};
+use airloop_control::{ControlError, Mechanism, ThresholdField, ThresholdRule, Thresholds};
 use airloop_engine::Mode;
 use airloop_lab::{Experiment, LabError, mechanisms_of};
 use clap::{Args, ValueEnum};
@@ -58,6 +58,18 @@ pub fn parse_mechanism(s: &str) -> std::result::Result<Mechanism, String> {
     })
 }
 
+/// clap value parser for the mechanism a measured log was recorded under: a template's
+/// name (as [`parse_mechanism`] reads it) or `custom`, as a result row labels it.
+pub fn parse_mechanism_label(s: &str) -> std::result::Result<String, String> {
+    let custom = airloop_config::Program::Custom.label();
+    if s.trim().eq_ignore_ascii_case(custom) {
+        return Ok(custom.into());
+    }
+    parse_mechanism(s)
+        .map(|m| m.as_str().to_string())
+        .map_err(|e| format!("{e}, {custom}"))
+}
+
 /// Run settings shared by compare, run and sweep; each defaults to the system's own.
 #[derive(Args, Debug, Clone, Default)]
 pub struct RunSettings {
@@ -90,7 +102,8 @@ impl PlotFormat {
 }
 
 /// The experiment of `mechanism` at the system's working point, with the user's overrides
-/// (`p_high`, `dp` gauge/difference Pa).
+/// (`p_high`, `dp` gauge/difference Pa), checked for `mechanism`; the system's custom phase
+/// list instead if it has one (see [`experiment_of`] to choose).
 pub fn experiment(
     system: &System,
     mechanism: Mechanism,
@@ -98,7 +111,28 @@ pub fn experiment(
     dp_pa: Option<f64>,
     settings: &RunSettings,
 ) -> Result<Experiment> {
+    let program = match system.default_program() {
+        Program::Custom => Program::Custom,
+        Program::Template(_) => Program::Template(mechanism),
+    };
+    experiment_of(system, program, p_high_pa, dp_pa, settings)
+}
+
+/// The experiment of `program` at the system's working point with the user's overrides,
+/// checked before any simulation starts.
+pub fn experiment_of(
+    system: &System,
+    program: Program,
+    p_high_pa: Option<f64>,
+    dp_pa: Option<f64>,
+    settings: &RunSettings,
+) -> Result<Experiment> {
+    let mechanism = match program {
+        Program::Custom => system.controller.mechanism,
+        Program::Template(m) => m,
+    };
     let mut exp = Experiment::from_system(system, mechanism);
+    exp.custom = program == Program::Custom;
     if let Some(p) = p_high_pa {
         exp.p_high_pa = p;
     }
@@ -114,7 +148,12 @@ pub fn experiment(
     if settings.events {
         exp.options.mode = Mode::EventLocated;
     }
-    check_point(exp.p_high_pa, exp.p_low_pa, exp.dp_pa)?;
+    let given = Given {
+        p_high: p_high_pa.is_some(),
+        p_low: settings.p_low.is_some(),
+        dp: dp_pa.is_some(),
+    };
+    check_experiment(system, &exp, mechanism, given)?;
     if exp.options.duration_s < exp.window_s {
         // Shorter runs still give numbers, over whatever whole cycles they hold.
         exp.window_s = exp.options.duration_s * 0.5;
@@ -122,31 +161,104 @@ pub fn experiment(
     Ok(exp)
 }
 
-/// Working-point checks the user can act on, before any simulation starts.
+/// Which working-point values came from the command line, so that an error names the flag.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Given {
+    pub p_high: bool,
+    pub p_low: bool,
+    pub dp: bool,
+}
+
+/// The working point of `exp` checked for `mechanism` by control's one threshold check
+/// (`Thresholds::validate`), before any simulation starts. A custom phase list has its own
+/// thresholds, so the command line's may not be given for it.
+pub fn check_experiment(system: &System, exp: &Experiment, mechanism: Mechanism, given: Given) -> Result<()> {
+    if exp.custom {
+        if given.p_high || given.p_low || given.dp {
+            return Err(format!(
+                "system '{}' runs its own phase list ([[controller.phase]]), whose thresholds are in the file; \
+                 --p-high, --p-low and --dp apply to the templates only (add --mechanism to run one)",
+                system.name
+            )
+            .into());
+        }
+        return Ok(());
+    }
+    exp.thresholds(system)
+        .validate(mechanism)
+        .map_err(|e| threshold_error(&e, exp, given, &mechanism.as_str().to_ascii_uppercase()).into())
+}
+
+/// Working-point checks for a sweep's grid (gauge Pa), as for a recirculating mechanism:
+/// the same rule as [`check_experiment`], atmosphere-independent in gauge terms.
 pub fn check_point(p_high_pa: f64, p_low_pa: f64, dp_pa: f64) -> Result<()> {
-    if !(p_low_pa > 0.0) {
-        return Err(format!(
-            "--p-low {} kPa: the venting threshold must be above atmosphere (gauge > 0)",
-            units::kpa(p_low_pa)
+    let th = Thresholds::from_gauge_kpa(0.0, 0.0, 0.0).with_gauge_pa(p_high_pa, p_low_pa, dp_pa);
+    let exp_like = (p_high_pa, p_low_pa, dp_pa);
+    th.validate(Mechanism::Iear).map_err(|e| {
+        let given = Given {
+            p_high: true,
+            p_low: true,
+            dp: true,
+        };
+        threshold_message(&e, exp_like, given, "IEAR").into()
+    })
+}
+
+fn threshold_error(e: &ControlError, exp: &Experiment, given: Given, mechanism: &str) -> String {
+    threshold_message(e, (exp.p_high_pa, exp.p_low_pa, exp.dp_pa), given, mechanism)
+}
+
+/// A threshold error in the command line's words: the flag (or the system's key when the
+/// value is the system's), gauge kPa, and the rule.
+fn threshold_message(e: &ControlError, (p_high, p_low, dp): (f64, f64, f64), given: Given, mechanism: &str) -> String {
+    let ControlError::BadThreshold { field, rule, .. } = e else {
+        return e.to_string();
+    };
+    // The order rule is about both: name the one the user gave.
+    let order = || {
+        let side = |flag: &str, key: &str, given: bool, v: f64| {
+            if given {
+                format!("{flag} {} kPa", units::kpa(v))
+            } else {
+                format!("{flag} {} kPa (the system's {key})", units::kpa(v))
+            }
+        };
+        let high = side("--p-high", "p_high", given.p_high, p_high);
+        let low = side("--p-low", "p_low", given.p_low, p_low);
+        if given.p_high && !given.p_low {
+            format!("{high} must be above {low}")
+        } else {
+            format!("{low} must be below {high}")
+        }
+    };
+    let (flag, from_cli, value) = match field {
+        ThresholdField::PHigh => ("--p-high", given.p_high, p_high),
+        ThresholdField::PLow => ("--p-low", given.p_low, p_low),
+        ThresholdField::Dp => ("--dp", given.dp, dp),
+        ThresholdField::DpBufferStall | ThresholdField::PAtm => return e.to_string(),
+    };
+    let what = if from_cli {
+        format!("{flag} {} kPa", units::kpa(value))
+    } else {
+        format!(
+            "the system's {} = {} kPa (change it with {flag})",
+            field.key(),
+            units::kpa(value)
         )
-        .into());
-    }
-    if !(p_high_pa > p_low_pa) {
-        return Err(format!(
-            "--p-high {} kPa must be above --p-low {} kPa",
-            units::kpa(p_high_pa),
-            units::kpa(p_low_pa)
-        )
-        .into());
-    }
-    if !(dp_pa > 0.0) {
-        return Err(format!(
-            "--dp {} kPa: the recirculation stop difference must be positive",
-            units::kpa(dp_pa)
-        )
-        .into());
-    }
-    Ok(())
+    };
+    let rule = match rule {
+        ThresholdRule::Positive => "must be a positive difference".to_string(),
+        ThresholdRule::AboveAtmosphere { .. } => {
+            "must be above atmosphere (gauge > 0), or venting could never reach it".to_string()
+        }
+        ThresholdRule::BelowHigh { .. } => return order(),
+        ThresholdRule::BelowSpan { span_pa } => format!(
+            "must be below p_high − p_low = {} kPa for {mechanism}: recirculation starts from that difference, \
+             so it would end at once and {mechanism} would run as DIDO",
+            units::kpa(*span_pa)
+        ),
+    };
+    format!("{what}: {rule}")
 }
 
 /// The mechanisms asked for, each checked against what the system's layout supports.
@@ -195,8 +307,12 @@ pub fn print_json<R: Serialize>(system: &str, results: &[R]) -> Result<()> {
     Ok(())
 }
 
-/// Upper-case label of a mechanism, as the paper writes it.
+/// Upper-case label of a mechanism, as the paper writes it; `custom` (a file's own phase
+/// list) stays as it is.
 pub fn label(m: &str) -> String {
+    if m == Program::Custom.label() {
+        return m.to_string();
+    }
     m.to_ascii_uppercase()
 }
 

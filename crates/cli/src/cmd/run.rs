@@ -5,12 +5,13 @@ use std::path::{Path, PathBuf};
 use airloop_control::Mechanism;
 use clap::Args;
 
-use super::{Result, RunSettings, checked_mechanisms, experiment, label, num, parse_mechanism, print_json};
+use super::{Result, RunSettings, checked_mechanisms, experiment_of, label, num, parse_mechanism, print_json};
 use crate::figures::write_run_plots;
 use crate::plot::Format;
 use crate::systems;
 use crate::trace_file;
 use crate::units::{self, kpa};
+use airloop_config::Program;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -28,7 +29,7 @@ trace has the same columns.";
 pub struct RunArgs {
     /// System: an embedded name (see `airloop systems`) or a system file
     pub system: String,
-    /// Mechanism: dido, iear, eear, iear+eear [default: the system's]
+    /// Mechanism: dido, iear, eear, iear+eear [default: the system's own phase list, else its mechanism]
     #[arg(long, value_parser = parse_mechanism)]
     pub mechanism: Option<Mechanism>,
     /// Inflation threshold p_high, gauge (Pa, kPa, bar) [default: the system's]
@@ -69,9 +70,15 @@ pub fn run(args: &RunArgs, json: bool) -> Result<()> {
         Format::of(p)?;
     }
     let system = systems::load(&args.system)?;
-    let mechanism = args.mechanism.unwrap_or(system.controller.mechanism);
-    checked_mechanisms(&system, &[mechanism])?;
-    let mut exp = experiment(&system, mechanism, args.p_high, args.dp, &args.settings)?;
+    // An explicit --mechanism runs that template, even on a system with its own phase list.
+    let program = match args.mechanism {
+        Some(m) => Program::Template(m),
+        None => system.default_program(),
+    };
+    if let Program::Template(m) = program {
+        checked_mechanisms(&system, &[m])?;
+    }
+    let mut exp = experiment_of(&system, program, args.p_high, args.dp, &args.settings)?;
     exp.full_trace = args.trace.is_some() || args.plot.is_some();
     let result = airloop_lab::run(&system, &exp)?;
     let mut written = Vec::new();

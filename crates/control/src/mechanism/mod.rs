@@ -24,7 +24,7 @@ use core::fmt;
 use core::str::FromStr;
 
 use crate::P_ATM_PA;
-use crate::error::{ControlError, positive};
+use crate::error::ControlError;
 use crate::phase::Phase;
 
 /// Default δ_stall of the EEAR rule: 2 kPa.
@@ -140,7 +140,9 @@ impl Layout {
     }
 }
 
-/// The chamber thresholds of the templates, absolute Pa.
+/// The chamber thresholds of the templates, absolute Pa, with the atmosphere they are
+/// judged against (the system's `[air] p_atm`, not a fixed constant: a lab at altitude vents
+/// towards its own atmosphere).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Thresholds {
     /// Inflation ends at `p >= p_high`.
@@ -151,41 +153,134 @@ pub struct Thresholds {
     pub dp_recirc_pa: f64,
     /// EEAR buffer venting gives up at `p(c) − p(buffer) <= δ_stall` (a difference, Pa).
     pub dp_buffer_stall_pa: f64,
+    /// The atmosphere, absolute Pa: venting to it can only reach `p_low` if `p_low` is above.
+    pub p_atm_pa: f64,
+}
+
+/// Which of the [`Thresholds`] a [`ControlError::BadThreshold`] is about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ThresholdField {
+    PHigh,
+    PLow,
+    Dp,
+    DpBufferStall,
+    PAtm,
+}
+
+impl ThresholdField {
+    /// The key of the system file's `[controller]` table (`p_atm` is `[air] p_atm`).
+    pub fn key(&self) -> &'static str {
+        match self {
+            ThresholdField::PHigh => "p_high",
+            ThresholdField::PLow => "p_low",
+            ThresholdField::Dp => "dp",
+            ThresholdField::DpBufferStall => "dp_buffer_stall",
+            ThresholdField::PAtm => "p_atm",
+        }
+    }
+
+    /// Whether the value is a pressure (shown gauge and absolute) or a difference.
+    pub fn is_pressure(&self) -> bool {
+        matches!(
+            self,
+            ThresholdField::PHigh | ThresholdField::PLow | ThresholdField::PAtm
+        )
+    }
+}
+
+/// What a threshold must satisfy, with the numbers the rule compares against.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum ThresholdRule {
+    /// A finite number > 0 (the atmosphere, a difference).
+    Positive,
+    /// Above the atmosphere, or venting could never reach it.
+    AboveAtmosphere { p_atm_pa: f64 },
+    /// `p_low` below `p_high`, or a chamber could never be both filled and vented.
+    BelowHigh { p_high_pa: f64 },
+    /// IEAR's `Δp` below `p_high − p_low`: recirculation starts from that difference and
+    /// stops at `Δp`, so a larger `Δp` ends it at once and IEAR becomes DIDO.
+    BelowSpan { span_pa: f64 },
 }
 
 impl Thresholds {
-    /// From gauge kPa (`p_high`, `p_low`) and a difference in kPa (`Δp`), with the default
-    /// δ_stall of 2 kPa. E.g. the paper's Double Bellows: `from_gauge_kpa(75.0, 10.0, 10.0)`.
+    /// From gauge kPa (`p_high`, `p_low`) and a difference in kPa (`Δp`) against the standard
+    /// atmosphere [`P_ATM_PA`], with the default δ_stall of 2 kPa. E.g. the paper's Double
+    /// Bellows: `from_gauge_kpa(75.0, 10.0, 10.0)`.
     pub fn from_gauge_kpa(p_high_kpa: f64, p_low_kpa: f64, dp_recirc_kpa: f64) -> Self {
         Thresholds {
             p_high_pa: crate::gauge_kpa_to_abs_pa(p_high_kpa),
             p_low_pa: crate::gauge_kpa_to_abs_pa(p_low_kpa),
             dp_recirc_pa: dp_recirc_kpa * 1e3,
             dp_buffer_stall_pa: DEFAULT_BUFFER_STALL_PA,
+            p_atm_pa: P_ATM_PA,
         }
     }
 
-    fn validate(&self, mechanism: Mechanism) -> Result<(), ControlError> {
-        positive("p_high_pa", self.p_high_pa)?;
-        if !(self.p_low_pa.is_finite() && self.p_low_pa > P_ATM_PA) {
-            return Err(ControlError::BadParameter {
-                field: "p_low_pa",
-                value: self.p_low_pa,
-                allowed: "finite and above atmospheric pressure (101325 Pa absolute), \
-                          or venting could never reach it",
-            });
+    /// These thresholds with `p_high` and `p_low` given as gauge Pa against their own
+    /// atmosphere [`p_atm_pa`](Self::p_atm_pa): the one gauge → absolute conversion of a
+    /// working point (the command line's `--p-high 75kPa`, a sweep's grid).
+    pub fn with_gauge_pa(&self, p_high_gauge_pa: f64, p_low_gauge_pa: f64, dp_recirc_pa: f64) -> Self {
+        Thresholds {
+            p_high_pa: self.p_atm_pa + p_high_gauge_pa,
+            p_low_pa: self.p_atm_pa + p_low_gauge_pa,
+            dp_recirc_pa,
+            ..*self
+        }
+    }
+
+    /// `p_high` gauge, Pa.
+    pub fn p_high_gauge_pa(&self) -> f64 {
+        self.p_high_pa - self.p_atm_pa
+    }
+
+    /// `p_low` gauge, Pa.
+    pub fn p_low_gauge_pa(&self) -> f64 {
+        self.p_low_pa - self.p_atm_pa
+    }
+
+    /// The one check of a working point, for `mechanism`: the atmosphere positive,
+    /// `p_atm < p_low < p_high`, every difference finite and > 0, and, for a recirculating
+    /// mechanism, `Δp < p_high − p_low` (else IEAR would silently be DIDO). The differences
+    /// a mechanism does not use are not checked (DIDO ignores `Δp`).
+    pub fn validate(&self, mechanism: Mechanism) -> Result<(), ControlError> {
+        use ThresholdField as F;
+        let bad = |field, value_pa, rule| Err(ControlError::BadThreshold { field, value_pa, rule });
+        let finite_positive = |x: f64| x.is_finite() && x > 0.0;
+        if !finite_positive(self.p_atm_pa) {
+            return bad(F::PAtm, self.p_atm_pa, ThresholdRule::Positive);
+        }
+        if !(self.p_low_pa.is_finite() && self.p_low_pa > self.p_atm_pa) {
+            return bad(
+                F::PLow,
+                self.p_low_pa,
+                ThresholdRule::AboveAtmosphere {
+                    p_atm_pa: self.p_atm_pa,
+                },
+            );
+        }
+        if !finite_positive(self.p_high_pa) {
+            return bad(F::PHigh, self.p_high_pa, ThresholdRule::Positive);
         }
         if self.p_low_pa >= self.p_high_pa {
-            return Err(ControlError::ThresholdOrder {
-                p_low_pa: self.p_low_pa,
-                p_high_pa: self.p_high_pa,
-            });
+            return bad(
+                F::PLow,
+                self.p_low_pa,
+                ThresholdRule::BelowHigh {
+                    p_high_pa: self.p_high_pa,
+                },
+            );
         }
         if mechanism.recirculates() {
-            positive("dp_recirc_pa", self.dp_recirc_pa)?;
+            if !finite_positive(self.dp_recirc_pa) {
+                return bad(F::Dp, self.dp_recirc_pa, ThresholdRule::Positive);
+            }
+            let span_pa = self.p_high_pa - self.p_low_pa;
+            if self.dp_recirc_pa >= span_pa {
+                return bad(F::Dp, self.dp_recirc_pa, ThresholdRule::BelowSpan { span_pa });
+            }
         }
-        if mechanism.uses_buffer() {
-            positive("dp_buffer_stall_pa", self.dp_buffer_stall_pa)?;
+        if mechanism.uses_buffer() && !finite_positive(self.dp_buffer_stall_pa) {
+            return bad(F::DpBufferStall, self.dp_buffer_stall_pa, ThresholdRule::Positive);
         }
         Ok(())
     }

@@ -1,0 +1,187 @@
+//! Inputs the robustness report (2026-12) found accepted with wrong results, or refused with
+//! a message that named the wrong thing: each is now an error naming the file's field, its
+//! line and column, the value and what is allowed.
+
+use airloop_config::{ErrorKind, parse};
+
+const DB: &str = include_str!("../systems/double_bellows.toml");
+
+/// The double bellows file with `from` replaced by `to` (once), and the 1-based line and
+/// column where `to` starts.
+fn mutate(from: &str, to: &str) -> (String, usize, usize) {
+    let at = DB.find(from).unwrap_or_else(|| panic!("{from} not in the file"));
+    let text = DB.replacen(from, to, 1);
+    let line = DB[..at].matches('\n').count() + 1;
+    let col = at - DB[..at].rfind('\n').map_or(0, |i| i + 1) + 1;
+    (text, line, col)
+}
+
+fn error(text: &str) -> airloop_config::ConfigError {
+    parse(text, "db.toml").unwrap_err()
+}
+
+/// The error is at `line`, at or after `col`, under `path`, and says all of `words`.
+fn assert_at(e: &airloop_config::ConfigError, line: usize, col: usize, path: &str, words: &[&str]) {
+    assert_eq!(e.line, Some(line), "{e}");
+    assert!(e.column.is_some_and(|c| c >= col), "{e}");
+    assert_eq!(e.path.as_deref(), Some(path), "{e}");
+    for w in words {
+        assert!(e.message.contains(w), "`{w}` missing: {e}");
+    }
+}
+
+#[test]
+fn thresholds_at_altitude_are_absolute_against_the_files_atmosphere() {
+    let text = DB.replacen("[[node]]", "[air]\np_atm = \"90 kPa abs\"\n\n[[node]]", 1);
+    let sys = parse(&text, "db.toml").unwrap();
+    let th = sys.controller.thresholds;
+    assert_eq!(th.p_atm_pa, 90e3);
+    assert_eq!(
+        (th.p_high_pa, th.p_low_pa),
+        (165e3, 100e3),
+        "75 and 10 kPa gauge at 90 kPa"
+    );
+    // 5 kPa gauge is 95 kPa abs: below the standard atmosphere, above this one.
+    let low = text.replacen("p_low = \"10 kPa\"", "p_low = \"5 kPa\"", 1);
+    assert_eq!(parse(&low, "db.toml").unwrap().controller.thresholds.p_low_pa, 95e3);
+    let below = text.replacen("p_low = \"10 kPa\"", "p_low = \"95 kPa abs\"", 1);
+    assert!(
+        parse(&below, "db.toml").is_ok(),
+        "95 kPa abs is above a 90 kPa atmosphere"
+    );
+    let below = text.replacen("p_low = \"10 kPa\"", "p_low = \"89 kPa abs\"", 1);
+    let e = error(&below);
+    assert!(e.message.contains("above atmosphere"), "{e}");
+}
+
+#[test]
+fn s2_a_phase_without_actions_is_refused_by_name() {
+    let text = DB.replacen(
+        "[simulation]",
+        "[[controller.phase]]\nlabel = \"idle\"\nactions = []\n\n[simulation]",
+        1,
+    );
+    let e = error(&text);
+    let line = text[..text.find("actions = []").unwrap()].matches('\n').count() + 1;
+    assert_eq!(e.kind, ErrorKind::Controller, "{e}");
+    assert_at(
+        &e,
+        line,
+        11,
+        "controller.phase[0].actions",
+        &["`idle`", "allowed", "open"],
+    );
+}
+
+#[test]
+fn s3_negative_pump_power_is_refused_not_clamped() {
+    let (text, line, col) = mutate("at_zero = \"8.2 W\"", "at_zero = \"-8.2 W\"");
+    let e = error(&text);
+    assert_eq!(e.kind, ErrorKind::Invalid, "{e}");
+    assert_at(&e, line, col, "pump.power.at_zero", &["-8.2 W", "≥ 0"]);
+    // A slope that takes the power below 0 before the dead head (200 kPa): 8.2 W − 0.05 W/kPa · 200 kPa.
+    let (text, line, col) = mutate("slope = \"0.04 W/kPa\"", "slope = \"-0.05 W/kPa\"");
+    let e = error(&text);
+    assert_at(&e, line, col, "pump.power.slope", &["-0.05 W/kPa", "dead head"]);
+    // A falling power that stays positive is a curve, not an error.
+    let (text, _, _) = mutate("slope = \"0.04 W/kPa\"", "slope = \"-0.04 W/kPa\"");
+    assert!(parse(&text, "db.toml").is_ok());
+}
+
+#[test]
+fn s4_a_link_must_use_the_passage_between_its_two_chambers() {
+    let (text, line, col) = mutate("passage = \"link21\"", "passage = \"inlet1\"");
+    let e = error(&text);
+    assert_at(
+        &e,
+        line,
+        col,
+        "link[0].passage",
+        &["`inlet1`", "`tank` → `c1`", "from `c2` to `c1`"],
+    );
+    let (text, _, _) = mutate("passage = \"link21\"", "passage = \"outlet2\"");
+    assert!(
+        error(&text).message.contains("`c2` → `atmosphere`"),
+        "an exhaust is no link"
+    );
+    let (text, _, _) = mutate("passage = \"link21\"", "passage = \"link12\"");
+    assert!(error(&text).message.contains("`c1` → `c2`"), "the wrong direction");
+    let (text, line, _) = mutate("[[link]]\nfrom = \"c2\"", "[[link]]\nfrom = \"c1\"");
+    let e = error(&text);
+    assert_at(&e, line + 2, 1, "link[0].to", &["`c1` to itself"]);
+}
+
+#[test]
+fn s5_the_controllers_tank_and_buffer_must_be_nodes_of_that_kind() {
+    let (text, line, _) = mutate("mechanism = \"iear\"", "mechanism = \"iear\"\ntank = \"c1\"");
+    let e = error(&text);
+    assert_at(
+        &e,
+        line + 1,
+        1,
+        "controller.tank",
+        &["`c1`", "\"chamber\"", "allowed: `tank`"],
+    );
+    let (text, line, _) = mutate("mechanism = \"iear\"", "mechanism = \"iear\"\nbuffer = \"tank\"");
+    let e = error(&text);
+    assert_at(
+        &e,
+        line + 1,
+        1,
+        "controller.buffer",
+        &["`tank`", "no node of kind \"buffer\""],
+    );
+}
+
+#[test]
+fn s6_a_recirculation_stop_at_or_above_the_swing_is_refused() {
+    // p_high − p_low = 65 kPa.
+    let (text, line, col) = mutate("dp = \"10 kPa\"", "dp = \"65 kPa\"");
+    let e = error(&text);
+    assert_at(
+        &e,
+        line,
+        col,
+        "controller.dp",
+        &["\"65 kPa\"", "below p_high − p_low = 65.0 kPa"],
+    );
+    let (text, _, _) = mutate("dp = \"10 kPa\"", "dp = \"64 kPa\"");
+    assert!(parse(&text, "db.toml").is_ok());
+}
+
+#[test]
+fn u2_a_file_cut_after_an_equals_sign_says_what_is_missing() {
+    let cut = &DB[..DB.find("from = \"tank\"").unwrap() + "from = ".len()];
+    let e = error(cut);
+    let m = e.to_string();
+    assert!(m.contains("a value for `from` is missing"), "{m}");
+    assert!(m.contains("the file ends here"), "{m}");
+}
+
+#[test]
+fn u5_chambers_are_named_not_numbered() {
+    let twice = DB.replacen(
+        "[[link]]",
+        "[[chamber]]\nsensor = \"c1\"\ninlet = \"inlet1\"\noutlet = \"outlet1\"\n\n[[link]]",
+        1,
+    );
+    let e = error(&twice);
+    assert!(
+        e.message.contains("chamber `c1` is already listed as chamber[0]"),
+        "{e}"
+    );
+    let text = format!("groups = [[\"c1\"], [\"c1\"]]\n{DB}");
+    let e = error(&text);
+    assert!(e.message.contains("chamber `c1` is in groups[0] and groups[1]"), "{e}");
+    assert!(!e.message.contains("chamber 0"), "{e}");
+}
+
+#[test]
+fn u7_the_field_at_fault_is_the_one_named() {
+    let (text, line, col) = mutate("integrator = \"dopri5\"", "integrator = \"dopri5\"\nh_min = \"-1 s\"");
+    let e = error(&text);
+    assert_at(&e, line + 1, col.min(1), "simulation.h_min", &["\"-1 s\"", "> 0"]);
+    let (text, line, col) = mutate("p_tank_high = \"125 kPa\"", "p_tank_high = \"-200 kPa\"");
+    let e = error(&text);
+    assert_at(&e, line, col, "controller.p_tank_high", &["p_tank_high"]);
+}
