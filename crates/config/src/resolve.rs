@@ -480,10 +480,35 @@ pub(crate) fn resolve(raw: &RawSystem, text: &str, file: &str) -> R<System> {
         pumps,
     };
     network.validate().map_err(|e| {
+        // The model names its element by index; point at the file's item instead.
+        use airloop_model::network::Element;
+        let name = |n: &Name, path: String| At::span(span(n), path);
+        let at = match e.element {
+            Element::Node(i) => name(&raw.node[i].name, format!("node[{i}]")),
+            Element::Actuator(i) => name(&raw.actuator[i].name, format!("actuator[{i}]")),
+            Element::Passage(i) => name(&raw.passage[i].name, format!("passage[{i}]")),
+            Element::Valve(k) => match network.passages.iter().position(|p| p.valve == Some(k)) {
+                Some(i) => name(&raw.passage[i].name, format!("passage[{i}].valve")),
+                None => At::path(e.what.clone()),
+            },
+            Element::Pump(_) if raw_pumps.len() == 1 => At::path("pump"),
+            Element::Pump(k) => At::path(format!("pump[{k}]")),
+            Element::Air => At::path("air"),
+            Element::Network => At::path(e.what.clone()),
+        };
+        let label = |kind: &str, n: &str| format!("{kind} `{n}`: ");
+        let who = match e.element {
+            Element::Node(i) => label("node", &network.nodes[i].name),
+            Element::Actuator(i) => label("actuator", &network.actuators[i].name),
+            Element::Passage(i) => label("passage", &network.passages[i].name),
+            Element::Valve(k) => label("the valve of passage", &network.valves[k].name),
+            Element::Pump(k) => label("pump", &network.pumps[k].name),
+            Element::Air | Element::Network => String::new(),
+        };
         ctx.err(
             ErrorKind::Network,
-            At::path(e.what.clone()),
-            format!("the network is not valid: {}", e.reason),
+            at,
+            format!("the network is not valid: {who}{}", e.reason),
         )
     })?;
 

@@ -111,7 +111,11 @@ fn invalid_network_and_controller_are_reported_with_their_path() {
     );
     let e = error(&dup);
     assert_eq!(e.kind, ErrorKind::Network, "{e}");
-    assert!(e.to_string().contains("actuators[1] \"again\""), "{e}");
+    let m = e.to_string();
+    assert!(
+        m.contains("actuator[1]: the network is not valid: actuator `again`: chamber \"c1\" already belongs"),
+        "{m}"
+    );
     // EEAR as the default mechanism on a system without a buffer.
     let (text, _, _) = mutate("mechanism = \"iear\"", "mechanism = \"eear\"");
     let e = error(&text);

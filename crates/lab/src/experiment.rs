@@ -144,6 +144,20 @@ fn controller(system: &System, exp: &Experiment) -> Result<airloop_control::Phas
 
 /// Runs `exp` on `system` and computes its indicators over the trailing window.
 pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
+    if exp.custom && exp.thresholds(system) != system.controller.thresholds {
+        // The list's conditions were resolved from the file's thresholds: a row labelled
+        // with another working point would describe a run that did not happen.
+        return Err(LabError::Controller {
+            mechanism: Program::Custom.label().into(),
+            reason: format!(
+                "a custom phase list runs at the thresholds of its file; p_high = {} kPa, p_low = {} kPa, \
+                 Δp = {} kPa do not apply to it (run a template to vary them)",
+                exp.p_high_pa / 1e3,
+                exp.p_low_pa / 1e3,
+                exp.dp_pa / 1e3
+            ),
+        });
+    }
     let mut ctl = controller(system, exp)?;
     let mut opts = exp.options.clone();
     if opts.record_hz.is_none() || !exp.full_trace {

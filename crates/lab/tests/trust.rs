@@ -89,4 +89,8 @@ fn a_custom_phase_list_is_labelled_custom_and_templates_run_only_when_asked() {
         "IEAR recirculates; the custom list does not"
     );
     assert_eq!(sys.mechanisms(), vec![Mechanism::Dido, Mechanism::Iear]);
+    // A sweep's working point cannot silently relabel the custom list's run.
+    let moved = Experiment { p_high_pa: 50e3, ..exp };
+    let e = run(&sys, &moved).unwrap_err().to_string();
+    assert!(e.contains("do not apply"), "{e}");
 }

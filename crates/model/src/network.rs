@@ -80,12 +80,26 @@ pub struct Network {
     pub pumps: Vec<Pump>,
 }
 
-/// A network that cannot be simulated; `what` names the element (e.g. `passages[2] "inlet1"`).
+/// The element of a [`Network`] an [`InvalidNetwork`] is about, by index.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Element {
+    Network,
+    Air,
+    Node(usize),
+    Actuator(usize),
+    Passage(usize),
+    Valve(usize),
+    Pump(usize),
+}
+
+/// A network that cannot be simulated; `what` names the element (e.g. `passages[2] "inlet1"`),
+/// `element` says which one it is so a caller can point at its own description of it.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("{what}: {reason}")]
 pub struct InvalidNetwork {
     pub what: String,
     pub reason: String,
+    pub element: Element,
     /// The parameter at fault, structured, when one parameter is (relative to `what`).
     pub invalid: Option<crate::pump::InvalidValue>,
 }
@@ -103,21 +117,26 @@ impl Network {
 
     /// Checks indices, parameters and that every chamber belongs to exactly one actuator.
     pub fn validate(&self) -> Result<(), InvalidNetwork> {
-        let bad = |what: String, reason: String| {
+        // `what` is the element and its name as a message shows it.
+        let bad = |(element, what): (Element, String), reason: String| {
             Err(InvalidNetwork {
                 what,
                 reason,
+                element,
                 invalid: None,
             })
         };
         let n = self.nodes.len();
         if n == 0 {
-            return bad("nodes".into(), "a network needs at least one node".into());
+            return bad(
+                (Element::Network, "nodes".into()),
+                "a network needs at least one node".into(),
+            );
         }
         let air = &self.air;
         if !(air.p_atm_pa > 0.0 && air.t_k > 0.0 && air.r_s > 0.0) {
             return bad(
-                "air".into(),
+                (Element::Air, "air".into()),
                 format!(
                     "p_atm = {} Pa, T = {} K, R_s = {} must be positive",
                     air.p_atm_pa, air.t_k, air.r_s
@@ -126,7 +145,7 @@ impl Network {
         }
         let mut owner = vec![None; n];
         for (a, act) in self.actuators.iter().enumerate() {
-            let what = format!("actuators[{a}] \"{}\"", act.name);
+            let what = (Element::Actuator(a), format!("actuators[{a}] \"{}\"", act.name));
             if let Err(e) = act.model.validate() {
                 return bad(what, e);
             }
@@ -151,15 +170,15 @@ impl Network {
                     return bad(
                         what,
                         format!(
-                            "chamber \"{}\" already belongs to actuators[{other}]",
-                            self.nodes[c].name
+                            "chamber \"{}\" already belongs to actuator \"{}\"; a chamber belongs to one actuator",
+                            self.nodes[c].name, self.actuators[other].name
                         ),
                     );
                 }
             }
         }
         for (i, node) in self.nodes.iter().enumerate() {
-            let what = format!("nodes[{i}] \"{}\"", node.name);
+            let what = (Element::Node(i), format!("nodes[{i}] \"{}\"", node.name));
             if let NodeKind::Rigid { volume_m3 } = node.kind
                 && !(volume_m3.is_finite() && volume_m3 > 0.0)
             {
@@ -183,7 +202,7 @@ impl Network {
             Port::Node(i) => *i < n,
         };
         for (k, pas) in self.passages.iter().enumerate() {
-            let what = format!("passages[{k}] \"{}\"", pas.name);
+            let what = (Element::Passage(k), format!("passages[{k}] \"{}\"", pas.name));
             if !port_ok(&pas.from) || !port_ok(&pas.to) {
                 return bad(
                     what,
@@ -207,11 +226,11 @@ impl Network {
             if let Reverse::Law(l) = &pas.reverse
                 && let Err(e) = l.validate()
             {
-                return bad(format!("{what} reverse"), e);
+                return bad((what.0, format!("{} reverse", what.1)), e);
             }
         }
         for (k, v) in self.valves.iter().enumerate() {
-            let what = format!("valves[{k}] \"{}\"", v.name);
+            let what = (Element::Valve(k), format!("valves[{k}] \"{}\"", v.name));
             if let Err(e) = v.timing.validate() {
                 return bad(what, e);
             }
@@ -220,14 +239,15 @@ impl Network {
             }
         }
         for (k, p) in self.pumps.iter().enumerate() {
-            let what = format!("pumps[{k}] \"{}\"", p.name);
+            let what = (Element::Pump(k), format!("pumps[{k}] \"{}\"", p.name));
             if p.outlet >= n || !port_ok(&p.inlet) || p.inlet == Port::Node(p.outlet) {
                 return bad(what, "inlet and outlet must be distinct existing ports".into());
             }
             if let Err(e) = p.validate() {
                 return Err(InvalidNetwork {
-                    what,
+                    what: what.1,
                     reason: e.to_string(),
+                    element: what.0,
                     invalid: Some(e),
                 });
             }
