@@ -1,0 +1,105 @@
+//! `[simulation]`: duration, control mode, recording and integrator.
+
+use super::*;
+
+pub(super) fn simulation(ctx: &Ctx, s: Option<&RawSimulation>) -> R<Options> {
+    let mut o = Options::default();
+    let Some(s) = s else { return Ok(o) };
+    if let Some(d) = &s.duration {
+        o.duration_s = ctx.positive_si(d, Dimension::Time, "simulation.duration")?;
+    }
+    let rate = s
+        .sample_rate
+        .as_ref()
+        .map(|r| ctx.positive_si(r, Dimension::Frequency, "simulation.sample_rate"))
+        .transpose()?;
+    match s.mode.as_ref().map(|m| (m, m.get_ref().as_str())) {
+        None | Some((_, "sampled")) => {
+            o.mode = Mode::Sampled {
+                rate_hz: rate.unwrap_or(1000.0),
+            }
+        }
+        Some((m, "events" | "event_located")) => {
+            if let Some(r) = &s.sample_rate {
+                return Err(ctx.invalid(
+                    r,
+                    "simulation.sample_rate",
+                    "sample_rate applies to mode = \"sampled\" only",
+                ));
+            }
+            let _ = m;
+            o.mode = Mode::EventLocated;
+        }
+        Some((m, other)) => {
+            return Err(ctx.invalid(
+                m,
+                "simulation.mode",
+                format!(
+                    "unknown mode `{other}`{}; expected sampled or events",
+                    suggestion(other, ["sampled", "events"])
+                ),
+            ));
+        }
+    }
+    if let Some(r) = &s.record_rate {
+        o.record_hz = match r.get_ref() {
+            Q::Text(t) if matches!(t.trim(), "none" | "off") => None,
+            _ => Some(ctx.positive_si(r, Dimension::Frequency, "simulation.record_rate")?),
+        };
+    }
+    if s.record == Some(false) {
+        o.record_hz = None;
+    }
+    if let Some(r) = &s.record_from {
+        o.record_from_s = ctx.si(r, Dimension::Time, "simulation.record_from")?;
+    }
+    let step = s
+        .step
+        .as_ref()
+        .map(|h| ctx.positive_si(h, Dimension::Time, "simulation.step"))
+        .transpose()?;
+    if let Some(i) = &s.integrator {
+        o.integrator = match i.get_ref().as_str() {
+            "dopri5" => IntegratorKind::Dopri5,
+            "bs23" => IntegratorKind::Bs23,
+            "rk4" | "rk4_fixed" => IntegratorKind::Rk4Fixed {
+                h_s: step.unwrap_or(1e-3),
+            },
+            other => {
+                return Err(ctx.invalid(
+                    i,
+                    "simulation.integrator",
+                    format!(
+                        "unknown integrator `{other}`{}; expected dopri5, bs23 or rk4",
+                        suggestion(other, ["dopri5", "bs23", "rk4"])
+                    ),
+                ));
+            }
+        };
+    }
+    if let (Some(h), false) = (&s.step, matches!(o.integrator, IntegratorKind::Rk4Fixed { .. })) {
+        return Err(ctx.invalid(
+            h,
+            "simulation.step",
+            "a fixed step applies to integrator = \"rk4\" only",
+        ));
+    }
+    if let Some(r) = &s.rtol {
+        o.tolerances.rtol = *r.get_ref();
+    }
+    if let Some(a) = &s.atol {
+        o.atol_pa = ctx.si(a, Dimension::PressureDifference, "simulation.atol")?;
+    }
+    if let Some(h) = &s.h_max {
+        o.tolerances.h_max_s = ctx.positive_si(h, Dimension::Time, "simulation.h_max")?;
+    }
+    if let Some(h) = &s.h_min {
+        o.tolerances.h_min_s = ctx.positive_si(h, Dimension::Time, "simulation.h_min")?;
+    }
+    if let Some(k) = s.keep_cycle_times {
+        o.keep_cycle_times = k;
+    }
+    o.validate()
+        .map_err(|e| ctx.err(ErrorKind::Invalid, At::path("simulation"), e.to_string()))?;
+    Ok(o)
+}
