@@ -85,7 +85,7 @@ fn flow_law(ctx: &Ctx, l: &RawFlowLaw, path: &str) -> R<FlowLaw> {
                     &format!("{path}.b"),
                     format!(
                         "b = {} is not allowed; the critical pressure ratio must lie in [0, 1)",
-                        b.get_ref()
+                        Num(*b.get_ref())
                     ),
                 ));
             }
@@ -95,7 +95,10 @@ fn flow_law(ctx: &Ctx, l: &RawFlowLaw, path: &str) -> R<FlowLaw> {
                     return Err(ctx.invalid(
                         m,
                         &format!("{path}.m"),
-                        format!("m = {} is not allowed; the subsonic exponent must be > 0", m.get_ref()),
+                        format!(
+                            "m = {} is not allowed; the subsonic exponent must be > 0",
+                            Num(*m.get_ref())
+                        ),
                     ));
                 }
                 law.m = *m.get_ref();
@@ -107,8 +110,8 @@ fn flow_law(ctx: &Ctx, l: &RawFlowLaw, path: &str) -> R<FlowLaw> {
                         &format!("{path}.r_lam"),
                         format!(
                             "r_lam = {} is not allowed; it must lie in (b, 1) = ({}, 1)",
-                            r.get_ref(),
-                            law.b
+                            Num(*r.get_ref()),
+                            Num(law.b)
                         ),
                     ));
                 }

@@ -16,6 +16,8 @@ use airloop_model::{
     ValveTiming, VolumeModel,
 };
 
+use airloop_control::Num;
+
 use crate::error::{At, ConfigError, ErrorKind, Source, suggestion};
 use crate::raw::*;
 use crate::system::{ControllerSpec, System};
@@ -72,7 +74,8 @@ impl Ctx<'_> {
                 ErrorKind::Unit,
                 At::span(span(v), path),
                 format!(
-                    "{x} has no unit; write the {} as a string with one of: {}",
+                    "{} has no unit; write the {} as a string with one of: {}",
+                    Num(*x),
                     dim.name(),
                     dim.accepted()
                 ),
@@ -99,7 +102,7 @@ impl Ctx<'_> {
         if x > 0.0 {
             Ok(x)
         } else {
-            Err(self.invalid(v, path, format!("{} = {x} must be > 0", text_of(v))))
+            Err(self.invalid(v, path, format!("{} = {} must be > 0", text_of(v), Num(x))))
         }
     }
 
@@ -157,7 +160,7 @@ impl Ctx<'_> {
 fn text_of(v: &S<Q>) -> String {
     match v.get_ref() {
         Q::Text(t) => format!("{t:?}"),
-        Q::Num(x) => x.to_string(),
+        Q::Num(x) => Num(*x).to_string(),
     }
 }
 
@@ -217,7 +220,9 @@ fn context<'a>(raw: &RawSystem, text: &'a str, file: &'a str) -> R<Ctx<'a>> {
                 At::path("air"),
                 format!(
                     "p_atm = {} Pa, temperature = {} K and r_s = {} J/(kg K) must all be positive",
-                    air.p_atm_pa, air.t_k, air.r_s
+                    Num(air.p_atm_pa),
+                    Num(air.t_k),
+                    Num(air.r_s)
                 ),
             ));
         }

@@ -54,7 +54,7 @@ pub(super) fn nodes(ctx: &Ctx, raw: &RawSystem) -> R<Vec<Node>> {
                     return Err(ctx.invalid(
                         p,
                         &format!("{path}.initial_pressure"),
-                        format!("{} is {p0} Pa absolute; it must be > 0", text_of(p)),
+                        format!("{} is {} Pa absolute; it must be > 0", text_of(p), Num(p0)),
                     ));
                 }
                 p0
