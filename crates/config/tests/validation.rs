@@ -174,6 +174,12 @@ fn u5_chambers_are_named_not_numbered() {
     let e = error(&text);
     assert!(e.message.contains("chamber `c1` is in groups[0] and groups[1]"), "{e}");
     assert!(!e.message.contains("chamber 0"), "{e}");
+    // Pointed at the second entry: line 1, `["c1"]` of the second group.
+    assert_eq!(
+        (e.line, e.column, e.path.as_deref()),
+        (Some(1), Some(20), Some("groups[1][0]")),
+        "{e}"
+    );
 }
 
 #[test]

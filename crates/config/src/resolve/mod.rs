@@ -298,6 +298,11 @@ pub(crate) fn resolve(raw: &RawSystem, text: &str, file: &str) -> R<System> {
         controller,
         simulation,
     };
+    if let crate::Program::Template(m) = system.default_program()
+        && let Err(e) = m.phases(&system.layout, &system.controller.thresholds)
+    {
+        return Err(template_error(ctx, raw, &system, m, &e));
+    }
     // The default program must build: a file that cannot run is an error now, not later.
     system
         .controller(system.default_program(), &system.controller.thresholds)
@@ -306,4 +311,43 @@ pub(crate) fn resolve(raw: &RawSystem, text: &str, file: &str) -> R<System> {
             ..e
         })?;
     Ok(system)
+}
+
+/// A template that does not fit the layout, pointed at the file's item (the group entry, the
+/// chamber) and in its names.
+fn template_error(
+    ctx: &Ctx,
+    raw: &RawSystem,
+    system: &System,
+    m: Mechanism,
+    e: &airloop_control::ControlError,
+) -> ConfigError {
+    use airloop_control::ControlError as E;
+    let groups = raw.groups.as_deref().unwrap_or_default();
+    let entry = |g: usize, c: usize| {
+        let sensor = system.network.nodes[system.layout.chambers[c].sensor].name.as_str();
+        let j = groups.get(g)?.iter().position(|n| n.get_ref() == sensor)?;
+        Some(At::span(span(&groups[g][j]), format!("groups[{g}][{j}]")))
+    };
+    let at = match *e {
+        E::ChamberInTwoGroups {
+            chamber, second_group, ..
+        } => entry(second_group, chamber),
+        E::GroupSizeMismatch { group, .. } | E::EmptyGroup { group } => Some(At::path(format!("groups[{group}]"))),
+        E::MissingBufferOutlet { chamber } => raw
+            .chamber
+            .get(chamber)
+            .map(|c| At::span(span(&c.sensor), format!("chamber[{chamber}].buffer_outlet"))),
+        E::MissingLink { .. } => Some(At::path("link")),
+        _ => None,
+    };
+    let at = at.unwrap_or_else(|| At::path(format!("controller (mechanism {m})")));
+    ctx.err(
+        ErrorKind::Controller,
+        at,
+        format!(
+            "mechanism {m} cannot run on this layout: {}",
+            crate::names::control_message(e, system)
+        ),
+    )
 }
