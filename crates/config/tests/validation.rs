@@ -191,3 +191,15 @@ fn u7_the_field_at_fault_is_the_one_named() {
     let e = error(&text);
     assert_at(&e, line, col, "controller.p_tank_high", &["p_tank_high"]);
 }
+
+#[test]
+fn the_resolved_file_of_a_system_at_altitude_keeps_its_thresholds() {
+    let text = DB.replacen("[[node]]", "[air]\np_atm = \"90 kPa abs\"\n\n[[node]]", 1);
+    let sys = parse(&text, "db.toml").unwrap();
+    let back = parse(&airloop_config::resolved_toml(&sys), "resolved").unwrap();
+    assert_eq!(back.controller.thresholds, sys.controller.thresholds);
+    assert_eq!(
+        back.controller.pump.as_ref().map(|p| p.p_tank_high_pa()),
+        Some(90e3 + 125e3)
+    );
+}
