@@ -4,18 +4,24 @@
 mod common;
 
 use std::alloc::{GlobalAlloc, Layout as AllocLayout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::cell::Cell;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use airloop_control::{Controller, Mechanism, PhaseController, Thresholds};
 use common::{g, layout};
 
 struct Counting;
-static COUNTING: AtomicBool = AtomicBool::new(false);
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    /// Only the control loop's own thread is counted: the test harness's main thread
+    /// allocates while the test runs (it made this test fail now and then).
+    static COUNTING: Cell<bool> = const { Cell::new(false) };
+}
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: AllocLayout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
+        if COUNTING.try_with(Cell::get).unwrap_or(false) {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         unsafe { System.alloc(l) }
@@ -63,7 +69,7 @@ fn control_loop_does_not_allocate() {
         let atm = g(0.0);
         let mut p = [atm, atm, atm, g(122.0), g(5.0)];
         let mut cycles = 0;
-        COUNTING.store(true, Ordering::SeqCst);
+        COUNTING.with(|c| c.set(true));
         for i in 0..20_000u32 {
             let t = f64::from(i) * 1e-3;
             ctl.update(t, &p, &mut cmd);
@@ -73,7 +79,7 @@ fn control_loop_does_not_allocate() {
             cycles = ctl.status().cycles;
             plant_step(&lay, &cmd.valves, &mut p);
         }
-        COUNTING.store(false, Ordering::SeqCst);
+        COUNTING.with(|c| c.set(false));
         assert_eq!(ALLOCS.load(Ordering::SeqCst), 0, "{m} allocated");
         assert!(cycles > 0, "{m} never cycled");
         assert!(ctl.status().stall.is_none(), "{m}: {:?}", ctl.status());
