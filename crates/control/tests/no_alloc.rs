@@ -11,16 +11,17 @@ use airloop_control::{Controller, Mechanism, PhaseController, Thresholds};
 use common::{g, layout};
 
 struct Counting;
-// Per thread: the test harness allocates on its own threads while a test runs, and those
-// allocations are not the controller's.
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
 thread_local! {
+    /// Only the control loop's own thread is counted: the test harness's main thread
+    /// allocates while the test runs (it made this test fail now and then).
     static COUNTING: Cell<bool> = const { Cell::new(false) };
 }
-static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, l: AllocLayout) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
+        if COUNTING.try_with(Cell::get).unwrap_or(false) {
             ALLOCS.fetch_add(1, Ordering::Relaxed);
         }
         unsafe { System.alloc(l) }

@@ -6,11 +6,10 @@ use airloop_analysis::{
     AnalysisError, CycleSource, DEFAULT_MAX_LOG_BYTES, GroupBy, GroupStats, IndicatorConfig, LogCsvOptions, PumpPower,
     SteadyConfig, ValvePower, analyze, default_window_s, read_log_csv_path, read_results_csv_path,
 };
-use airloop_control::Mechanism;
 use clap::Args;
 use serde::Serialize;
 
-use super::{Result, parse_mechanism};
+use super::Result;
 use crate::units::{self, table_num as num};
 
 /// Valve power assumed for a log that neither has a `valves_power_w` column nor gets `--valve-power`.
@@ -52,9 +51,9 @@ pub struct AnalyzeArgs {
     /// if shorter), widened to the last four cycles for slow actuators, as `run` does]
     #[arg(long, value_name = "T", value_parser = units::duration_s)]
     pub window: Option<f64>,
-    /// Mechanism the log was measured under, for the record (dido, iear, eear, iear+eear)
-    #[arg(long, value_parser = parse_mechanism)]
-    pub mechanism: Option<Mechanism>,
+    /// Mechanism the log was measured under, for the record: dido, iear, eear, iear+eear, custom
+    #[arg(long, value_parser = super::parse_mechanism_label)]
+    pub mechanism: Option<String>,
     /// Largest log read, bytes (a bound against devices and runaway files)
     #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_MAX_LOG_BYTES)]
     pub max_log_bytes: u64,
@@ -149,7 +148,7 @@ pub fn run(args: &AnalyzeArgs, json: bool) -> Result<()> {
     let i = a.indicators();
     let reasons: Vec<String> = a.reasons().iter().map(|r| r.to_string()).collect();
     let row = LogRow {
-        mechanism: args.mechanism.map(|m| m.as_str().to_string()),
+        mechanism: args.mechanism.clone(),
         steady: a.is_steady(),
         frequency_hz: i.frequency_hz,
         tank_pressure_kpa: i.tank_pressure_gauge_kpa,
