@@ -72,6 +72,10 @@ pub struct EnergyAccount {
     pub recirculated_j_per_cycle: f64,
     /// Of that, the exergy that arrives in the filled chamber (recovered), J per cycle.
     pub recirculation_delivered_j_per_cycle: f64,
+    /// Exergy destroyed by throttling in the recirculation links = recirculated − delivered,
+    /// J per cycle (docs/model.md §9): the link throttles from the donor's pressure down to the
+    /// receiver's.
+    pub recirculation_link_loss_j_per_cycle: f64,
     /// Exergy of the exhaust air at the chamber's pressure, J per cycle.
     pub exhaust_j_per_cycle: f64,
     /// Of that, the exergy kept in a buffer (zero when exhausting to atmosphere), J per cycle.
@@ -130,6 +134,7 @@ pub fn energy_account(passages: &[PassageFlow<'_>], window: &CycleWindow, air: &
         supply_delivered_j_per_cycle: 0.0,
         recirculated_j_per_cycle: 0.0,
         recirculation_delivered_j_per_cycle: 0.0,
+        recirculation_link_loss_j_per_cycle: 0.0,
         exhaust_j_per_cycle: 0.0,
         exhaust_retained_j_per_cycle: 0.0,
         exhaust_lost_j_per_cycle: 0.0,
@@ -191,5 +196,7 @@ pub fn energy_account(passages: &[PassageFlow<'_>], window: &CycleWindow, air: &
         });
     }
     account.exhaust_lost_j_per_cycle = account.exhaust_j_per_cycle - account.exhaust_retained_j_per_cycle;
+    account.recirculation_link_loss_j_per_cycle =
+        account.recirculated_j_per_cycle - account.recirculation_delivered_j_per_cycle;
     Ok(account)
 }

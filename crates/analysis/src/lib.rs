@@ -26,7 +26,11 @@
 //!    deviations of n ≥ 2 runs, with σ_e propagated correctly (the seed's print swaps σ_f and
 //!    σ_P; see [`energy_per_cycle_std`]).
 //! 5. **Exergy account** ([`energy_account`], EXTENSION): exergy drawn from the tank, passed on
-//!    by recirculation and lost in the exhaust, per cycle, from per-passage mass flows.
+//!    by recirculation (leaving the donor, arriving in the receiver, lost in the link) and lost
+//!    in the exhaust, per cycle, from per-passage mass flows.
+//! 6. **Grouped actuators and Figure S1** ([`gait`], [`speed_indicator_m3_per_s`]): strokes
+//!    (one group's inflation) and steps (a cycle) with their frequency and energy, the walk time
+//!    over a distance given a stride, and the SI's normalized speed indicator p_work·V·f/p_source.
 //!
 //! Sample model: valve commands and pump state are held from their sample to the next (as a
 //! controller sampling at a fixed rate sets them); pressures, powers and flows are linear
@@ -97,17 +101,20 @@
 pub mod air;
 pub mod energy;
 pub mod error;
+pub mod gait;
 pub mod indicators;
 pub mod log_csv;
 pub mod num;
 pub mod record;
 mod series;
+pub mod speed;
 pub mod stats;
 pub mod steady;
 
 pub use air::{Air, J_PER_MWH, P_ATM_PA, R_S_AIR, T_AIR_K};
 pub use energy::{EnergyAccount, PassageExergy, PassageFlow, PassageRole, energy_account};
 pub use error::{AnalysisError, Result, RowRef};
+pub use gait::{Gait, PAPER_WALK_DISTANCE_M, Stride, Walk, gait};
 pub use indicators::{Assessment, IndicatorConfig, Indicators, PumpPower, ValvePower, analyze, indicators_over};
 pub use log_csv::{
     DEFAULT_MAX_LOG_BYTES, LogCsvOptions, LogInput, MeasuredLog, log_from_columns, open_log_file, read_log_csv,
@@ -115,6 +122,7 @@ pub use log_csv::{
 };
 pub use num::{Num, eng};
 pub use record::{CycleSource, GapRule, Record, RecordBuilder, mark_first_samples};
+pub use speed::{speed_indicator_m3_per_s, working_volume_m3};
 pub use stats::{
     GroupBy, GroupStats, MeanStd, RepeatStats, RunResult, energy_per_cycle_std, read_results_csv,
     read_results_csv_path, repeat_stats,

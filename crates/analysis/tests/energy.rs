@@ -174,3 +174,48 @@ fn window_beyond_a_passage_series_and_bad_pressure_are_errors() {
         "{e}"
     );
 }
+
+#[test]
+fn a_link_delivers_the_exergy_at_the_receivers_pressure_and_loses_the_rest() {
+    // 2 cycles of 5 s, constant 2e-5 kg/s from a donor at 180 kPa abs into a receiver whose
+    // pressure rises linearly from 110 to 150 kPa abs: the delivered exergy integrates
+    // ṁ R_s T ln(p_down/p_a) over the ramp, in closed form ∫ ln(a + b t) dt.
+    let t = times(1001, 0.01);
+    let n = t.len();
+    let m = vec![2e-5; n];
+    let up = vec![1.8e5; n];
+    let down: Vec<f64> = t.iter().map(|&x| 1.1e5 + 4e3 * x).collect();
+    let link = PassageFlow {
+        name: "link12",
+        role: PassageRole::Recirculation,
+        t_s: &t,
+        mass_flow_kg_s: &m,
+        p_upstream_abs_pa: &up,
+        p_downstream_abs_pa: &down,
+    };
+    let window = CycleWindow {
+        start_s: 0.0,
+        end_s: 10.0,
+        cycles: 2,
+    };
+    let acc = energy_account(&[link], &window, &Air::default()).unwrap();
+    let rt = R_S_AIR * T_AIR_K;
+    let leaving = 2e-5 * 10.0 * rt * (1.8e5 / P_ATM_PA).ln() / 2.0;
+    // ∫₀¹⁰ ln((1.1e5 + 4e3 t)/p_a) dt = [(u ln u − u)/4e3] from 1.1e5 to 1.5e5 − 10 ln p_a
+    let g = |u: f64| (u * u.ln() - u) / 4e3;
+    let arriving = 2e-5 * rt * (g(1.5e5) - g(1.1e5) - 10.0 * P_ATM_PA.ln()) / 2.0;
+    assert_relative_eq!(acc.recirculated_j_per_cycle, leaving, max_relative = 1e-12);
+    // trapezoidal rule on a 10 ms grid of a concave log: error ~ h²/12 · max|f''| ≪ 1e-6
+    assert_relative_eq!(acc.recirculation_delivered_j_per_cycle, arriving, max_relative = 1e-6);
+    assert_relative_eq!(
+        acc.recirculation_link_loss_j_per_cycle,
+        leaving - arriving,
+        max_relative = 1e-5
+    );
+    assert!(acc.recirculation_link_loss_j_per_cycle > 0.0);
+    assert_relative_eq!(
+        acc.recirculation_link_loss_j_per_cycle,
+        acc.throttling_loss_j_per_cycle,
+        max_relative = 1e-12
+    );
+}
