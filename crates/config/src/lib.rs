@@ -20,7 +20,7 @@ pub mod units;
 
 pub use error::{ConfigError, ErrorKind};
 pub use output::{resolved_json, resolved_toml};
-pub use system::{ControllerSpec, Program, System};
+pub use system::{ControllerSpec, GaitSpec, Program, System};
 
 /// The shipped systems: `(name, TOML text)`, the default first.
 pub fn embedded() -> &'static [(&'static str, &'static str)] {

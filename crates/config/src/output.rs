@@ -25,6 +25,7 @@ struct JsonSystem<'a> {
     layout: JsonLayout,
     controller: JsonController,
     simulation: &'a airloop_engine::Options,
+    gait: Option<&'a crate::GaitSpec>,
 }
 
 #[derive(Serialize)]
@@ -153,6 +154,7 @@ pub fn resolved_json(sys: &System) -> String {
             phases: c.phases.as_deref().map(json_phases),
         },
         simulation: &sys.simulation,
+        gait: sys.gait.as_ref(),
     };
     serde_json::to_string_pretty(&j).unwrap_or_else(|e| format!("{{\"error\": \"{e}\"}}"))
 }
@@ -598,5 +600,13 @@ pub fn resolved_toml(sys: &System) -> String {
         q(s.tolerances.h_min_s, Dimension::Time),
         s.keep_cycle_times
     );
+    if let Some(g) = &sys.gait {
+        let _ = writeln!(
+            o,
+            "\n[gait]\nstride = {}\ndistance = {}",
+            q(g.stride_m, Dimension::Length),
+            q(g.distance_m, Dimension::Length)
+        );
+    }
     o
 }

@@ -102,6 +102,15 @@ pub struct RawSystem {
     pub link: Vec<RawLink>,
     pub controller: Option<RawController>,
     pub simulation: Option<RawSimulation>,
+    /// `[gait]`: stride length of a walking robot (docs/model.md §9, grouped actuators).
+    pub gait: Option<RawGait>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawGait {
+    pub stride: Option<S<Q>>,
+    pub distance: Option<S<Q>>,
 }
 
 #[derive(Debug, Deserialize)]

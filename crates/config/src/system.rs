@@ -35,6 +35,16 @@ impl Program {
     }
 }
 
+/// `[gait]`: what a walking robot covers per step (one controller cycle, every group inflated
+/// once), for the walk time of a result row (docs/model.md §9, grouped actuators).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct GaitSpec {
+    /// Distance covered per step, m (> 0).
+    pub stride_m: f64,
+    /// Distance the walk time is reported for, m (> 0; default 900 mm, the paper's walk).
+    pub distance_m: f64,
+}
+
 /// A fully resolved system: everything in SI, every default filled in.
 #[derive(Clone, Debug)]
 pub struct System {
@@ -46,6 +56,8 @@ pub struct System {
     pub controller: ControllerSpec,
     /// Default run options (duration, control mode, recording).
     pub simulation: Options,
+    /// Stride of a walking robot (`[gait]`), if the file gives one.
+    pub gait: Option<GaitSpec>,
 }
 
 impl System {

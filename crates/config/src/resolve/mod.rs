@@ -26,6 +26,7 @@ use crate::units::{self, Dimension};
 mod actuators;
 mod controller;
 mod flow_laws;
+mod gait;
 mod layout;
 mod nodes;
 mod passages;
@@ -297,6 +298,7 @@ pub(crate) fn resolve(raw: &RawSystem, text: &str, file: &str) -> R<System> {
         layout,
         controller,
         simulation,
+        gait: gait::gait(ctx, raw.gait.as_ref())?,
     };
     if let crate::Program::Template(m) = system.default_program()
         && let Err(e) = m.phases(&system.layout, &system.controller.thresholds)
