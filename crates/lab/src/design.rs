@@ -217,6 +217,8 @@ pub fn bellows_ring(n: usize, template: &System) -> Result<System, String> {
         layout,
         controller,
         simulation: template.simulation.clone(),
+        // A ring of bellows on a bench does not walk.
+        gait: None,
     })
 }
 

@@ -71,7 +71,7 @@ impl Experiment {
 }
 
 /// The machine-readable result of one run (the `--json` RESULT of the CLI). Pressures gauge.
-#[derive(Clone, Debug, Serialize, PartialEq)]
+#[derive(Clone, Debug, Default, Serialize, PartialEq)]
 pub struct ResultRow {
     pub mechanism: String,
     pub p_high_kpa: f64,
@@ -88,10 +88,42 @@ pub struct ResultRow {
     pub energy_mwh_per_cycle: f64,
     /// Isothermal exergy drawn from the tank per cycle, mWh (EXTENSION, docs/model.md §9).
     pub exergy_supplied_mwh_per_cycle: f64,
-    /// Exergy passed from chamber to chamber by recirculation per cycle, mWh.
+    /// Exergy *leaving* the donor chamber through the recirculation links per cycle, at the
+    /// donor's pressure, mWh (docs/model.md §9). Only
+    /// [`exergy_recirculation_delivered_mwh_per_cycle`](Self::exergy_recirculation_delivered_mwh_per_cycle)
+    /// of it arrives; the rest is [`exergy_link_loss_mwh_per_cycle`](Self::exergy_link_loss_mwh_per_cycle).
     pub exergy_recirculated_mwh_per_cycle: f64,
+    /// Of the recirculated exergy, what arrives in the receiving chamber (at its pressure) per
+    /// cycle, mWh.
+    pub exergy_recirculation_delivered_mwh_per_cycle: f64,
+    /// Recirculated − delivered: exergy destroyed by throttling in the links per cycle, mWh.
+    pub exergy_link_loss_mwh_per_cycle: f64,
     /// Exergy of the exhaust air lost to the atmosphere per cycle, mWh.
     pub exergy_exhaust_lost_mwh_per_cycle: f64,
+    /// Chamber groups a cycle passes through = strokes per step (docs/model.md §9, grouped
+    /// actuators); `None` for a custom phase list, whose rhythm is its own.
+    pub groups: Option<usize>,
+    /// Strokes (one group's inflation) per second = groups × f, Hz.
+    pub stroke_frequency_hz: f64,
+    /// Energy per stroke = e / groups, mWh.
+    pub energy_mwh_per_stroke: f64,
+    /// Steps per second; a step is a cycle (every group inflated once), so = f, Hz.
+    pub step_frequency_hz: f64,
+    /// Energy per step = e, mWh.
+    pub energy_mwh_per_step: f64,
+    /// Distance per step from the system's `[gait] stride`, mm; `None` without one.
+    pub stride_mm: Option<f64>,
+    /// Distance the walk time is for (`[gait] distance`, default 900 mm), mm.
+    pub walk_distance_mm: Option<f64>,
+    /// Walking speed = stride × step frequency, mm/s.
+    pub walk_speed_mm_per_s: Option<f64>,
+    /// Time to walk `walk_distance_mm` = distance / speed, s.
+    pub walk_time_s: Option<f64>,
+    /// V of Figure S1: the sum over the chambers of their largest volume in the window, mL.
+    pub actuator_volume_ml: f64,
+    /// Figure S1's normalized speed indicator p_work·V·f/p_source with p_work = p_high and
+    /// p_source = the mean tank pressure (both gauge), mL/s (docs/model.md §9, INFERRED).
+    pub speed_indicator_ml_per_s: f64,
     /// Length of the window the indicators average over, s.
     pub window_s: f64,
     /// Completed cycles over the whole run.
@@ -194,7 +226,20 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         energy_mwh_per_cycle: f64::NAN,
         exergy_supplied_mwh_per_cycle: f64::NAN,
         exergy_recirculated_mwh_per_cycle: f64::NAN,
+        exergy_recirculation_delivered_mwh_per_cycle: f64::NAN,
+        exergy_link_loss_mwh_per_cycle: f64::NAN,
         exergy_exhaust_lost_mwh_per_cycle: f64::NAN,
+        groups: (!exp.custom).then(|| system.layout.resolved_groups().len()),
+        stroke_frequency_hz: f64::NAN,
+        energy_mwh_per_stroke: f64::NAN,
+        step_frequency_hz: f64::NAN,
+        energy_mwh_per_step: f64::NAN,
+        stride_mm: None,
+        walk_distance_mm: None,
+        walk_speed_mm_per_s: None,
+        walk_time_s: None,
+        actuator_volume_ml: f64::NAN,
+        speed_indicator_ml_per_s: f64::NAN,
         window_s: exp.window_s,
         cycles: outcome.cycles,
         note: None,
@@ -252,6 +297,7 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         row.pump_power_w = i.pump_power_w;
         row.power_w = i.system_power_w;
         row.energy_mwh_per_cycle = i.energy_mwh_per_cycle;
+        strokes_and_speed(&mut row, system, exp, trace, i);
         if !a.is_steady() {
             row.note = Some(format!(
                 "no steady state in the last {:.0} s: {}",
@@ -279,6 +325,8 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         use airloop_analysis::J_PER_MWH;
         row.exergy_supplied_mwh_per_cycle = e.supplied_by_tank_j_per_cycle / J_PER_MWH;
         row.exergy_recirculated_mwh_per_cycle = e.recirculated_j_per_cycle / J_PER_MWH;
+        row.exergy_recirculation_delivered_mwh_per_cycle = e.recirculation_delivered_j_per_cycle / J_PER_MWH;
+        row.exergy_link_loss_mwh_per_cycle = e.recirculation_link_loss_j_per_cycle / J_PER_MWH;
         row.exergy_exhaust_lost_mwh_per_cycle = e.exhaust_lost_j_per_cycle / J_PER_MWH;
     }
     Ok(RunResult {
@@ -287,6 +335,49 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         assessment,
         energy,
     })
+}
+
+/// Strokes, steps and the walk of a grouped actuator, and Figure S1's speed indicator
+/// (docs/model.md §9), from the window's indicators. Left NaN/`None` where they do not apply.
+fn strokes_and_speed(
+    row: &mut ResultRow,
+    system: &System,
+    exp: &Experiment,
+    trace: &Trace,
+    i: &airloop_analysis::Indicators,
+) {
+    use airloop_analysis::J_PER_MWH;
+    if let Some(groups) = row.groups {
+        let stride = system.gait.map(|g| airloop_analysis::Stride {
+            stride_m: g.stride_m,
+            distance_m: g.distance_m,
+        });
+        if let Ok(g) = airloop_analysis::gait(i.frequency_hz, i.energy_j_per_cycle, groups, stride.as_ref()) {
+            row.stroke_frequency_hz = g.stroke_frequency_hz;
+            row.energy_mwh_per_stroke = g.energy_j_per_stroke / J_PER_MWH;
+            row.step_frequency_hz = g.step_frequency_hz;
+            row.energy_mwh_per_step = g.energy_j_per_step / J_PER_MWH;
+            if let Some(w) = g.walk {
+                row.stride_mm = Some(w.stride_m * 1e3);
+                row.walk_distance_mm = Some(w.distance_m * 1e3);
+                row.walk_speed_mm_per_s = Some(w.speed_m_per_s * 1e3);
+                row.walk_time_s = Some(w.time_s);
+            }
+        }
+    }
+    let volumes: Vec<&[f64]> = system
+        .layout
+        .chambers
+        .iter()
+        .map(|c| trace.volume_m3[c.sensor].as_slice())
+        .collect();
+    if let Ok(v) = airloop_analysis::working_volume_m3(&trace.t_s, &volumes, &i.window) {
+        row.actuator_volume_ml = v * 1e6;
+        let p_source = i.tank_pressure_abs_pa - system.network.air.p_atm_pa;
+        if let Ok(q) = airloop_analysis::speed_indicator_m3_per_s(exp.p_high_pa, v, i.frequency_hz, p_source) {
+            row.speed_indicator_ml_per_s = q * 1e6;
+        }
+    }
 }
 
 /// The exergy account of the passages by role: from the tank (supply), chamber to chamber
@@ -381,5 +472,6 @@ pub fn reference_system() -> System {
         network,
         layout,
         simulation: Options::default(),
+        gait: None,
     }
 }

@@ -225,12 +225,9 @@ mod tests {
             pump_power_w: 1.0,
             power_w: 2.0,
             energy_mwh_per_cycle: 1.0,
-            exergy_supplied_mwh_per_cycle: 0.0,
-            exergy_recirculated_mwh_per_cycle: 0.0,
-            exergy_exhaust_lost_mwh_per_cycle: 0.0,
             window_s,
             cycles: 10,
-            note: None,
+            ..ResultRow::default()
         }
     }
 
