@@ -176,6 +176,12 @@ pub fn run(args: &CompareArgs, json: bool) -> Result<()> {
     if dido.is_some() && rows.len() > 1 {
         println!("(Δ: change against DIDO)");
     }
+    println!();
+    print_exergy_and_speed(&rows);
+    if !system.layout.groups.is_empty() || system.gait.is_some() {
+        println!();
+        print_strokes(&rows);
+    }
     for r in &rows {
         if let Some(n) = &r.note {
             println!("note, {}: {n}", label(&r.mechanism));
@@ -191,6 +197,61 @@ pub fn run(args: &CompareArgs, json: bool) -> Result<()> {
         println!("plots written to {dir}/: {}", files.join(", "));
     }
     Ok(())
+}
+
+/// The second table: where the exergy goes (docs/model.md §9) and Figure S1's speed indicator.
+fn print_exergy_and_speed(rows: &[ResultRow]) {
+    println!(
+        "{:<10} {:>10} {:>13} {:>8} {:>13} {:>13}   {:>19}",
+        "exergy", "from tank", "recirculated", "arrives", "lost in link", "exhaust lost", "p_high·V·f/p_tank"
+    );
+    for r in rows {
+        println!(
+            "{:<10} {:>10} {:>13} {:>8} {:>13} {:>13}   {:>14} mL/s",
+            label(&r.mechanism),
+            num(r.exergy_supplied_mwh_per_cycle, 3),
+            num(r.exergy_recirculated_mwh_per_cycle, 3),
+            num(r.exergy_recirculation_delivered_mwh_per_cycle, 3),
+            num(r.exergy_link_loss_mwh_per_cycle, 3),
+            num(r.exergy_exhaust_lost_mwh_per_cycle, 3),
+            num(r.speed_indicator_ml_per_s, 1)
+        );
+    }
+    println!(
+        "(exergy in mWh/cycle; the last column is Figure S1's speed indicator, V = the chambers' largest volumes)"
+    );
+}
+
+/// The third table, for grouped actuators: strokes (one group's inflation) and the walk; a
+/// step is a cycle (f and e above).
+fn print_strokes(rows: &[ResultRow]) {
+    let walk = |r: &ResultRow| match (r.walk_time_s, r.walk_distance_mm) {
+        (Some(t), Some(d)) => format!("{} mm in {} s", num(d, 0), num(t, 1)),
+        _ => "—".into(),
+    };
+    println!(
+        "{:<10} {:>12} {:>12} {:>15} {:>14}  walk",
+        "strokes", "per step", "f (Hz)", "e (mWh/stroke)", "e (mWh/step)"
+    );
+    for r in rows {
+        println!(
+            "{:<10} {:>12} {:>12} {:>15} {:>14}  {}",
+            label(&r.mechanism),
+            r.groups.map_or_else(|| "—".into(), |g| g.to_string()),
+            num(r.stroke_frequency_hz, 3),
+            num(r.energy_mwh_per_stroke, 2),
+            num(r.energy_mwh_per_step, 2),
+            walk(r)
+        );
+    }
+    let stride = rows.iter().find_map(|r| r.stride_mm);
+    match stride {
+        Some(s) => println!(
+            "(a stroke inflates one group, a step is a cycle; stride {} mm from [gait])",
+            num(s, 1)
+        ),
+        None => println!("(a stroke inflates one group, a step is a cycle; no [gait] stride, so no walk time)"),
+    }
 }
 
 /// The indicator windows of the rows as they were used (a slow actuator's is widened to its

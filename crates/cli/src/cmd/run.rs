@@ -119,6 +119,40 @@ pub fn run(args: &RunArgs, json: bool) -> Result<()> {
     println!("  pump power          {} W", num(r.pump_power_w, 2));
     println!("  system power P      {} W", num(r.power_w, 2));
     println!("  energy per cycle e  {} mWh/cycle", num(r.energy_mwh_per_cycle, 2));
+    println!(
+        "  exergy              {} mWh/cycle from the tank, {} lost in the exhaust",
+        num(r.exergy_supplied_mwh_per_cycle, 3),
+        num(r.exergy_exhaust_lost_mwh_per_cycle, 3)
+    );
+    if r.exergy_recirculated_mwh_per_cycle > 0.0 {
+        println!(
+            "  recirculated        {} mWh/cycle leave the donor, {} arrive, {} lost in the link",
+            num(r.exergy_recirculated_mwh_per_cycle, 3),
+            num(r.exergy_recirculation_delivered_mwh_per_cycle, 3),
+            num(r.exergy_link_loss_mwh_per_cycle, 3)
+        );
+    }
+    println!(
+        "  speed (Fig. S1)     {} mL/s = p_high·V·f/p_tank, V = {} mL",
+        num(r.speed_indicator_ml_per_s, 1),
+        num(r.actuator_volume_ml, 1)
+    );
+    if !system.layout.groups.is_empty() || system.gait.is_some() {
+        println!(
+            "  strokes             {} per step (a cycle), {} Hz, {} mWh/stroke",
+            r.groups.map_or_else(|| "—".into(), |g| g.to_string()),
+            num(r.stroke_frequency_hz, 3),
+            num(r.energy_mwh_per_stroke, 2)
+        );
+    }
+    if let (Some(t), Some(d), Some(s)) = (r.walk_time_s, r.walk_distance_mm, r.stride_mm) {
+        println!(
+            "  walk                {} mm in {} s ({} mm per step)",
+            num(d, 0),
+            num(t, 1),
+            num(s, 1)
+        );
+    }
     if let Some(n) = &r.note {
         println!("  note: {n}");
     }
