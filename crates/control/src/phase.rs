@@ -200,6 +200,49 @@ impl PhaseMachine {
         self.enter(0, t_s, p_abs_pa);
     }
 
+    /// Starts a new cycle at phase 0 at time `t_s`, keeping the count of completed cycles
+    /// (the running one is abandoned, not completed): a host counting cycles from
+    /// [`Status::cycles`](crate::Status::cycles) never sees it go back.
+    pub fn restart(&mut self, t_s: f64, p_abs_pa: &[f64]) {
+        self.cycle_start_s = t_s;
+        self.guarded = false;
+        self.enter(0, t_s, p_abs_pa);
+    }
+
+    /// Whether `phases` differs from the running list in threshold values only: the same
+    /// phases, actions and steps, on the same valves, with conditions of the same kinds on the
+    /// same nodes. Such a list can replace the running one without moving the machine.
+    pub fn same_shape(&self, phases: &[Phase]) -> bool {
+        let same_condition = |a: &Condition, b: &Condition| {
+            core::mem::discriminant(a) == core::mem::discriminant(b) && a.nodes() == b.nodes()
+        };
+        let same_step = |a: &Step, b: &Step| {
+            a.valve == b.valve
+                && a.until.len() == b.until.len()
+                && a.until.iter().zip(&b.until).all(|(x, y)| same_condition(x, y))
+        };
+        let same_action = |a: &Action, b: &Action| {
+            a.steps.len() == b.steps.len() && a.steps.iter().zip(&b.steps).all(|(x, y)| same_step(x, y))
+        };
+        self.phases.len() == phases.len()
+            && self.phases.iter().zip(phases).all(|(a, b)| {
+                a.actions.len() == b.actions.len() && a.actions.iter().zip(&b.actions).all(|(x, y)| same_action(x, y))
+            })
+    }
+
+    /// Restarts the stall rule's progress window of every running step at `t_s`, from its
+    /// margin now (after its thresholds changed, the old margin says nothing of progress).
+    pub fn rebase(&mut self, t_s: f64, p_abs_pa: &[f64]) {
+        for (a, action) in self.phases[self.phase].actions.iter().enumerate() {
+            if let Some(step) = action.steps.get(self.cursor[a]) {
+                self.checkpoint[a] = Checkpoint {
+                    t_s,
+                    margin_pa: step.margin(p_abs_pa),
+                };
+            }
+        }
+    }
+
     fn enter(&mut self, phase: usize, t_s: f64, p_abs_pa: &[f64]) {
         self.phase = phase;
         self.phase_start_s = t_s;

@@ -46,7 +46,9 @@
 //! `step_to` does not allocate (a test counts), unless [`Options::keep_cycle_times`] is set:
 //! then each completed cycle appends its time.
 
-use airloop_control::{Commands, Condition, Controller, Status};
+use airloop_control::{
+    Commands, Condition, ControlError, Controller, Layout, Mechanism, PhaseController, Status, Thresholds,
+};
 use airloop_model::Network;
 use airloop_model::dynamics;
 
@@ -99,6 +101,8 @@ pub enum CosimError {
     Stalled(Box<StallReport>),
     #[error("an earlier step failed; reset the co-simulation first")]
     Failed,
+    #[error("the working point was refused: {0}")]
+    WorkingPoint(#[from] ControlError),
 }
 
 /// The integrators of [`IntegratorKind`] behind one type, so that the handle is not generic in
@@ -184,6 +188,27 @@ pub struct Cosim<'a, C: Controller = External> {
     failed: bool,
     initial_kg: Vec<f64>,
     out: Outputs,
+}
+
+impl Cosim<'_, PhaseController> {
+    /// Changes the working point of the phase controller inside between steps: `mechanism`
+    /// on `layout` at `thresholds` ([`PhaseController::retune`], which checks them with
+    /// [`Thresholds::validate`](airloop_control::Thresholds::validate)). A refused change
+    /// leaves the handle as it was, to step on.
+    ///
+    /// The change acts from the first controller sample after the current time (samples up
+    /// to it were taken by the step that reached it): new thresholds of the same mechanism
+    /// apply to the running steps at that sample, another mechanism starts its cycle there.
+    /// [`reset`](Self::reset) goes back to the controller as it was given.
+    pub fn set_working_point(
+        &mut self,
+        mechanism: Mechanism,
+        layout: &Layout,
+        thresholds: &Thresholds,
+    ) -> Result<(), CosimError> {
+        self.run.ctrl.retune(mechanism, layout, thresholds)?;
+        Ok(())
+    }
 }
 
 impl<'a> Cosim<'a, External> {

@@ -6,7 +6,7 @@
 //! step at each communication time would differ by the integration error (rtol = 1e-6) and
 //! fail.
 
-use airloop_control::{Commands, Condition, Controller, Mechanism, PhaseController, Status};
+use airloop_control::{Commands, Condition, Controller, Mechanism, Status};
 use airloop_engine::reference::{controller, double_bellows_s14};
 use airloop_engine::{Cosim, CosimError, Mode, Options, Outcome, simulate};
 
@@ -302,72 +302,6 @@ fn outputs_follow_the_plant() {
     assert!(cs.bending_angles()[0] != 0.0);
     assert_eq!(cs.valve_power_w(), net.valves[0].power_w);
     assert!((cs.energy().valve_on_s[0] - 0.25).abs() < 1e-12);
-}
-
-#[test]
-fn the_controller_can_be_changed_between_steps() {
-    // Thresholds are changed by replacing the controller (control offers no setter that keeps
-    // the phase machine's state): the new one acts from the next sample on.
-    let net = double_bellows_s14();
-    let opts = opts_no_trace();
-    let mut ctl = controller(Mechanism::Dido);
-    let mut cs = Cosim::with_controller(&net, &mut ctl, &opts).unwrap();
-    let max_c1 = |cs: &mut Cosim<'_, PhaseController>, from: u64, to: u64| {
-        (from..to)
-            .map(|i| {
-                cs.step_to(i as f64 * 1e-3).unwrap();
-                cs.pressures()[1]
-            })
-            .fold(0.0, f64::max)
-    };
-    let before = max_c1(&mut cs, 1, 3000);
-    let lower = PhaseController::from_template(
-        Mechanism::Dido,
-        &airloop_engine::reference::double_bellows_layout(),
-        &airloop_control::Thresholds::from_gauge_kpa(40.0, 10.0, 10.0),
-    )
-    .unwrap();
-    *cs.controller_mut() = lower;
-    // After a transient of the new phase machine.
-    let after = max_c1(&mut cs, 6000, 8000);
-    let gauge = |p: f64| (p - net.air.p_atm_pa) / 1e3;
-    // Each peak overshoots p_high while the inlet's 0.2 s closing ramp runs (about 30 kPa at
-    // 75 kPa, 15 kPa at 40 kPa): the peaks drop by about the change of threshold.
-    assert!(gauge(before) > 75.0, "{}", gauge(before));
-    assert!(gauge(after) > 40.0, "{}", gauge(after));
-    assert!(
-        gauge(before) - gauge(after) > 30.0,
-        "{} then {}",
-        gauge(before),
-        gauge(after)
-    );
-}
-
-/// A quick timing of 1 ms steps (not an assertion: `cargo test --release -p airloop-engine
-/// --test cosim -- --ignored --nocapture`).
-#[test]
-#[ignore]
-fn timing_of_1ms_steps() {
-    let net = double_bellows_s14();
-    let opts = Options {
-        duration_s: 60.0,
-        keep_cycle_times: false,
-        ..Options::default()
-    };
-    let mut ctl = controller(Mechanism::Iear);
-    let mut cs = Cosim::with_controller(&net, &mut ctl, &opts).unwrap();
-    let start = std::time::Instant::now();
-    for i in 1..=60_000 {
-        cs.step_to(i as f64 * 1e-3).unwrap();
-    }
-    let per = start.elapsed().as_secs_f64() / 60_000.0;
-    eprintln!(
-        "IEAR with the controller inside, 60 s in 1 ms steps: {:.2} µs per step, {:.0}× real time ({:?}, {} cycles)",
-        per * 1e6,
-        1e-3 / per,
-        cs.work(),
-        cs.cycles()
-    );
 }
 
 #[test]

@@ -80,3 +80,31 @@ fn stepping_with_commands_from_outside_does_not_allocate() {
     assert!(cs.switches() > 15, "{}", cs.switches());
     assert_eq!(after - before, 0, "allocations in 5900 steps");
 }
+
+#[test]
+fn stepping_after_a_working_point_change_does_not_allocate() {
+    // The change builds its phase list (that allocates); the samples that apply it, the
+    // same-shape rebase and the other-mechanism restart, do not.
+    let net = double_bellows_s14();
+    let opts = opts();
+    let layout = airloop_engine::reference::double_bellows_layout();
+    let mut ctl = controller(Mechanism::Dido);
+    let mut cs = Cosim::with_controller(&net, &mut ctl, &opts).unwrap();
+    cs.step_to(0.1).unwrap();
+    let th = airloop_control::Thresholds::from_gauge_kpa(60.0, 10.0, 10.0);
+    let mut steps_allocs = 0;
+    for (i, m) in [Mechanism::Dido, Mechanism::Iear, Mechanism::Dido]
+        .into_iter()
+        .enumerate()
+    {
+        cs.set_working_point(m, &layout, &th).unwrap();
+        let before = ALLOCS.with(Cell::get);
+        let from = 101 + i as u64 * 2000;
+        for k in from..from + 2000 {
+            cs.step_to(k as f64 * 1e-3).unwrap();
+        }
+        steps_allocs += ALLOCS.with(Cell::get) - before;
+    }
+    assert!(cs.cycles() > 3, "the controller must have acted");
+    assert_eq!(steps_allocs, 0, "allocations while stepping after the changes");
+}
