@@ -430,7 +430,9 @@ pub fn model_description(sys: &System, system_text: &str, settings: Settings, id
     for v in &vars {
         let (causality, variability, initial) = match (v.causality, v.base) {
             (Causality::Input, _) => ("input", "discrete", None),
-            (Causality::Parameter, _) => ("parameter", "fixed", Some("exact")),
+            // Tunable: fmi2SetReal/String between steps changes the working point (FMI 2.0
+            // §4.2.3), acting from the controller's next sample.
+            (Causality::Parameter, _) => ("parameter", "tunable", Some("exact")),
             (Causality::Output, Base::Real) => ("output", "continuous", Some("calculated")),
             (Causality::Output, _) => ("output", "discrete", Some("calculated")),
         };
@@ -536,6 +538,12 @@ mod tests {
         assert!(xml.contains(r#"name="p.tank""#));
         assert!(xml.contains(r#"<Real unit="Pa"/>"#));
         assert!(xml.contains(r#"<Unit name="Pa">"#));
+        // The working point can be changed between steps.
+        let p_high = xml.lines().find(|l| l.contains(r#"name="p_high""#)).unwrap();
+        assert!(
+            p_high.contains(r#"causality="parameter" variability="tunable""#),
+            "{p_high}"
+        );
         let outputs = variables(&s, Settings { with_controller: true })
             .iter()
             .filter(|v| v.causality == Causality::Output)

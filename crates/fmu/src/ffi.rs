@@ -323,10 +323,7 @@ pub unsafe extern "C" fn fmi2SetReal(
     with(c, "fmi2SetReal", |i| {
         // SAFETY: arrays of `n` elements from the importer.
         let (vr, v) = unsafe { (slice(vr, n, "vr")?, slice(value, n, "value")?) };
-        for (r, x) in vr.iter().zip(v) {
-            i.set_real(*r, *x)?;
-        }
-        Ok(fmi2OK)
+        ok(i.set_reals(vr, v))
     })
 }
 

@@ -81,6 +81,9 @@ pub struct Instance {
     params: Params,
     /// Parameters the handle was built with; `None`: no handle.
     built_with: Option<Params>,
+    /// The working point of the handle's controller was changed while stepping: its
+    /// controller no longer is the one it was built with, which `Cosim::reset` returns to.
+    tuned: bool,
     start_s: f64,
     stop_s: Option<f64>,
     rtol: Option<f64>,
@@ -182,6 +185,7 @@ impl Instance {
             defaults,
             params: defaults,
             built_with: None,
+            tuned: false,
             start_s: 0.0,
             stop_s: None,
             rtol: None,
@@ -273,6 +277,7 @@ impl Instance {
             };
             self.sim = Some(sim);
             self.built_with = Some(self.params);
+            self.tuned = false;
             self.stalled = false;
         }
         Ok(self.sim.as_mut().expect("built above"))
@@ -315,6 +320,7 @@ impl Instance {
         self.stalled = false;
         self.state = State::Instantiated;
         if self.built_with == Some(self.defaults)
+            && !self.tuned
             && let Some(sim) = &mut self.sim
         {
             return on_sim!(sim, s => s.reset()).map_err(|e| e.to_string());
@@ -468,32 +474,66 @@ impl Instance {
         if v.causality != Causality::Parameter {
             return Err(format!("{} is an output: it cannot be set", v.name));
         }
-        if !matches!(self.state, State::Instantiated | State::Initialization) {
+        if !matches!(
+            self.state,
+            State::Instantiated | State::Initialization | State::Stepping
+        ) {
+            return Err(format!("{} cannot be set in state {:?}", v.name, self.state));
+        }
+        // SAFETY: a shared read of the system, which the handle only borrows shared.
+        if unsafe { (*self.owned.as_ptr()).sys.controller.phases.is_some() } {
             return Err(format!(
-                "{} is a fixed parameter: set it before fmi2ExitInitializationMode (state {:?})",
-                v.name, self.state
+                "{}: the system's controller is its own phase list ([[controller.phase]]), \
+                 which the working-point parameters do not apply to",
+                v.name
             ));
         }
         Ok(())
     }
 
+    /// Takes the working point `new`: before stepping it is only stored (checked as a whole
+    /// at fmi2ExitInitializationMode, so the order of the sets is free); while stepping it
+    /// is checked now and handed to the controller inside, acting from its next sample
+    /// ([`Cosim::set_working_point`]). A refused one changes nothing.
+    fn take_params(&mut self, new: Params) -> Res<()> {
+        if self.state == State::Stepping
+            && let Some(Sim::Controlled(s)) = &mut self.sim
+        {
+            // SAFETY: a shared read of the layout; the handle borrows other fields.
+            let layout = unsafe { &(*self.owned.as_ptr()).sys.layout };
+            s.set_working_point(new.mechanism, layout, &new.thresholds)
+                .map_err(|e| e.to_string())?;
+            self.built_with = Some(new);
+            self.tuned = true;
+        }
+        self.params = new;
+        Ok(())
+    }
+
     /// `fmi2SetReal` of one variable.
     pub fn set_real(&mut self, vr: u32, x: f64) -> Res<()> {
-        let v = self.var(vr, Base::Real)?;
-        self.check_parameter(v)?;
-        if !x.is_finite() {
-            return Err(format!("{} = {x}: must be a finite number of Pa", v.name));
+        self.set_reals(&[vr], &[x])
+    }
+
+    /// `fmi2SetReal`: the values of one call are taken together, so that a working point
+    /// moved as a whole (p_high and p_low both up) is checked as a whole while stepping.
+    pub fn set_reals(&mut self, vrs: &[u32], xs: &[f64]) -> Res<()> {
+        let mut new = self.params;
+        for (&vr, &x) in vrs.iter().zip(xs) {
+            let v = self.var(vr, Base::Real)?;
+            self.check_parameter(v)?;
+            if !x.is_finite() {
+                return Err(format!("{} = {x}: must be a finite number of Pa", v.name));
+            }
+            let th = &mut new.thresholds;
+            match v.source {
+                Source::PHigh => th.p_high_pa = x,
+                Source::PLow => th.p_low_pa = x,
+                Source::Dp => th.dp_recirc_pa = x,
+                _ => unreachable!("every Real parameter is listed"),
+            }
         }
-        let source = v.source;
-        let th = &mut self.params.thresholds;
-        match source {
-            Source::PHigh => th.p_high_pa = x,
-            Source::PLow => th.p_low_pa = x,
-            Source::Dp => th.dp_recirc_pa = x,
-            _ => unreachable!("every Real parameter is listed"),
-        }
-        // Checked as a whole at fmi2ExitInitializationMode: the order of the sets is free.
-        Ok(())
+        self.take_params(new)
     }
 
     /// `fmi2SetInteger`: this FMU has no Integer inputs or parameters.
@@ -531,8 +571,12 @@ impl Instance {
     pub fn set_string(&mut self, vr: u32, text: &str) -> Res<()> {
         let v = self.var(vr, Base::String)?;
         self.check_parameter(v)?;
-        let m: Mechanism = text.parse().map_err(|e| format!("{} = {text:?}: {e}", v.name))?;
-        self.params.mechanism = m;
-        Ok(())
+        let name = v.name.clone();
+        let m: Mechanism = text.parse().map_err(|e| format!("{name} = {text:?}: {e}"))?;
+        let new = Params {
+            mechanism: m,
+            ..self.params
+        };
+        self.take_params(new).map_err(|e| format!("{name} = {text:?}: {e}"))
     }
 }

@@ -13,21 +13,22 @@ use airloop_fmu::ffi::*;
 use airloop_fmu::fmi2::*;
 use airloop_fmu::{Settings, variables};
 
-/// Messages logged by the FMU, with the status they came with.
-static LOG: Mutex<Vec<(i32, String)>> = Mutex::new(Vec::new());
+/// Messages logged by the FMU, with the status they came with and the instance's name.
+static LOG: Mutex<Vec<(i32, String, String)>> = Mutex::new(Vec::new());
 
 /// The logger, without the variadic tail: Rust cannot define a variadic function on stable.
 /// FMPy's ctypes logger has the same fixed shape; with no variadic arguments passed, the
 /// x86_64 System V call is the same either way.
 unsafe extern "C" fn logger(
     _env: fmi2ComponentEnvironment,
-    _name: fmi2String,
+    name: fmi2String,
     status: fmi2Status,
     _category: fmi2String,
     message: fmi2String,
 ) {
     let m = unsafe { CStr::from_ptr(message) }.to_string_lossy().into_owned();
-    LOG.lock().unwrap().push((status, m));
+    let n = unsafe { CStr::from_ptr(name) }.to_string_lossy().into_owned();
+    LOG.lock().unwrap().push((status, m, n));
 }
 
 fn text() -> &'static str {
@@ -113,8 +114,19 @@ fn last_error() -> String {
         .unwrap()
         .iter()
         .rev()
-        .find(|(s, _)| *s == fmi2Error)
-        .map(|(_, m)| m.clone())
+        .find(|(s, _, _)| *s == fmi2Error)
+        .map(|(_, m, _)| m.clone())
+        .unwrap_or_default()
+}
+
+/// The last error logged by the instance `name` (the tests run in parallel).
+fn last_error_of(name: &str) -> String {
+    LOG.lock()
+        .unwrap()
+        .iter()
+        .rev()
+        .find(|(s, _, n)| *s == fmi2Error && n == name)
+        .map(|(_, m, _)| m.clone())
         .unwrap_or_default()
 }
 
@@ -284,42 +296,89 @@ fn instantiation_checks_type_guid_and_resources() {
     }
 }
 
-/// A quick timing of a 1 ms `fmi2DoStep` with one output read (not an assertion:
-/// `cargo test --release -p airloop-fmu --test ffi -- --ignored --nocapture`).
 #[test]
-#[ignore]
-fn timing_of_a_1ms_do_step() {
-    for with_controller in [true, false] {
-        let settings = Settings { with_controller };
-        let fmu = Fmu::new(&format!("timing{with_controller}"), settings);
-        fmu.init(60.0);
-        let p = vr(settings, "p.c1");
-        let (inlet1, outlet1) = (vr(settings, "valve.inlet1"), vr(settings, "valve.outlet1"));
-        if !with_controller {
-            assert_eq!(fmu.set_bool(vr(settings, "pump.on"), true), fmi2OK);
+fn working_point_parameters_are_tunable_between_steps() {
+    let ctl = Settings { with_controller: true };
+    let fmu = Fmu::new("tune", ctl);
+    fmu.init(12.0);
+    let (p_high, p_low, mech, p_c1) = (
+        vr(ctl, "p_high"),
+        vr(ctl, "p_low"),
+        vr(ctl, "mechanism"),
+        vr(ctl, "p.c1"),
+    );
+    let sys = airloop_config::parse(text(), "t").unwrap();
+    let opts = Options {
+        duration_s: 12.0,
+        record_hz: None,
+        keep_cycle_times: false,
+        ..sys.simulation.clone()
+    };
+    let th = sys.controller.thresholds;
+    let mut ctl0 = sys.controller_for(sys.controller.mechanism, &th).unwrap();
+    let mut cs = Cosim::with_controller(&sys.network, &mut ctl0, &opts).unwrap();
+    let lower = th.with_gauge_pa(50e3, 10e3, th.dp_recirc_pa);
+    for i in 0..12_000 {
+        let t = i as f64 * 1e-3;
+        if i == 4000 {
+            // Both thresholds down in one call: checked together.
+            let (vrs, xs) = ([p_high, p_low], [lower.p_high_pa, lower.p_low_pa]);
+            assert_eq!(
+                unsafe { fmi2SetReal(fmu.c, vrs.as_ptr(), 2, xs.as_ptr()) },
+                fmi2OK,
+                "{}",
+                last_error_of("tune")
+            );
+            cs.set_working_point(sys.controller.mechanism, &sys.layout, &lower)
+                .unwrap();
+            assert_eq!(fmu.real(p_high), lower.p_high_pa);
         }
-        let start = std::time::Instant::now();
-        let mut x = 0.0;
-        for i in 0..60_000 {
-            if !with_controller {
-                // A bang-bang loop on chamber 1 at 1 kHz, as an importer's controller would.
-                let low = x < 151_325.0;
-                fmu.set_bool(inlet1, low);
-                fmu.set_bool(outlet1, !low);
-            }
-            assert_eq!(fmu.step(i as f64 * 1e-3, 1e-3), fmi2OK);
-            x = fmu.real(p);
+        if i == 6000 {
+            // p_high below p_low: refused, logged, nothing changes.
+            let bad = lower.p_low_pa - 1e3;
+            assert_eq!(unsafe { fmi2SetReal(fmu.c, &p_high, 1, &bad) }, fmi2Error);
+            assert!(last_error_of("tune").contains("p_low"), "{}", last_error_of("tune"));
+            assert_eq!(fmu.real(p_high), lower.p_high_pa);
+            let nan = f64::NAN;
+            assert_eq!(unsafe { fmi2SetReal(fmu.c, &p_low, 1, &nan) }, fmi2Error);
+            assert!(
+                last_error_of("tune").contains("p_low = NaN"),
+                "{}",
+                last_error_of("tune")
+            );
+            let bogus = c"bellows";
+            assert_eq!(unsafe { fmi2SetString(fmu.c, &mech, 1, &bogus.as_ptr()) }, fmi2Error);
+            assert!(
+                last_error_of("tune").contains("unknown mechanism"),
+                "{}",
+                last_error_of("tune")
+            );
         }
-        let per = start.elapsed().as_secs_f64() / 60_000.0;
-        eprintln!(
-            "{}: {:.2} µs per 1 ms fmi2DoStep, {:.0}× real time",
-            if with_controller {
-                "IEAR inside"
-            } else {
-                "plant only, bang-bang from outside"
-            },
-            per * 1e6,
-            1e-3 / per
-        );
+        if i == 8000 {
+            let iear = c"iear";
+            assert_eq!(
+                unsafe { fmi2SetString(fmu.c, &mech, 1, &iear.as_ptr()) },
+                fmi2OK,
+                "{}",
+                last_error_of("tune")
+            );
+            cs.set_working_point(airloop_control::Mechanism::Iear, &sys.layout, &lower)
+                .unwrap();
+        }
+        assert_eq!(fmu.step(t, 1e-3), fmi2OK, "{}", last_error_of("tune"));
+        cs.step_to(t + 1e-3).unwrap();
     }
+    // The FMU applied each change where the stepping API did: the same numbers to the bit.
+    assert_eq!(fmu.real(p_c1), cs.pressures()[1]);
+    // fmi2Reset goes back to the start values and the controller as exported.
+    assert_eq!(unsafe { fmi2Reset(fmu.c) }, fmi2OK);
+    assert_eq!(fmu.real(p_high), th.p_high_pa);
+    fmu.init(12.0);
+    let mut ctl1 = sys.controller_for(sys.controller.mechanism, &th).unwrap();
+    let mut fresh = Cosim::with_controller(&sys.network, &mut ctl1, &opts).unwrap();
+    for i in 0..3000 {
+        assert_eq!(fmu.step(i as f64 * 1e-3, 1e-3), fmi2OK);
+        fresh.step_to((i + 1) as f64 * 1e-3).unwrap();
+    }
+    assert_eq!(fmu.real(p_c1), fresh.pressures()[1]);
 }
