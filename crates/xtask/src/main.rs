@@ -60,8 +60,10 @@ fn python_env(venv: &Path) -> Result<PathBuf, String> {
                 "install",
                 "--quiet",
                 "--disable-pip-version-check",
-                "fmpy",
-                "pytest",
+                // The API the suite uses (FMU2Slave, validate_fmu, FMICallException in
+                // fmpy.fmi1) is that of the 0.3 series; tested with 0.3.32.
+                "fmpy>=0.3.20,<0.4",
+                "pytest>=7",
             ])
             .output()
             .map_err(|e| format!("pip: cannot start: {e}"))?;
@@ -79,7 +81,8 @@ fn fmpy_suite() -> Result<(), String> {
         "cargo build --release -p airloop -p airloop-fmu",
         cargo().args(["build", "--release", "-p", "airloop", "-p", "airloop-fmu"]),
     )?;
-    let target = root().join("target");
+    // Where cargo builds: CARGO_TARGET_DIR (relative to the workspace) or target/.
+    let target = std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root().join("target"), |d| root().join(d));
     let py = match python_env(&target.join("fmpy-venv")) {
         Ok(py) => py,
         Err(why) if std::env::var("CI").as_deref() != Ok("true") => {
@@ -93,7 +96,15 @@ fn fmpy_suite() -> Result<(), String> {
     run(
         "the FMPy tests",
         Command::new(py)
-            .args(["-m", "pytest", "-q", "crates/fmu/tests/python"])
+            // No .pytest_cache in the source tree.
+            .args([
+                "-m",
+                "pytest",
+                "-q",
+                "-p",
+                "no:cacheprovider",
+                "crates/fmu/tests/python",
+            ])
             .current_dir(root())
             .env("AIRLOOP_BIN", target.join("release").join("airloop"))
             .env("AIRLOOP_FMU_TMP", &scratch),

@@ -220,3 +220,38 @@ def test_a_dido_written_in_python_over_the_plant_fmu_matches_airloops_dido(fmus)
     # rule, so they agree to round-off (measured: equal), and 1e-6 holds them to it.
     assert ours["frequency_hz"] == pytest.approx(theirs["frequency_hz"], rel=1e-6)
     assert ours["steady"]
+
+
+def test_p_high_set_between_steps_moves_the_inlet_closing_pressure(fmus, capsys):
+    # The inlet of chamber 1 closes at the first 1 kHz sample with p(c1) >= p_high: the
+    # pressure where the command goes off is >= p_high and the one a sample before is below.
+    from fmpy.fmi1 import FMICallException  # FMPy's one exception class for FMI 1 and 2
+
+    s = Slave(fmus["controller"], "tune", stop=20.0)
+    inlet = s.vr["valve.inlet1"]
+    old, new = P_ATM + 75e3, P_ATM + 55e3
+    closings = {old: [], new: []}
+    p_high, was_on, p_prev = old, False, s.real("p.c1")
+    for k in range(1, 20_001):
+        if k == 8_000:
+            s.fmu.setReal([s.vr["p_high"]], [new])
+            p_high = new
+            assert s.real("p_high") == new
+        if k == 12_000:
+            # Below p_low (10 kPa): refused with fmi2Error, the run goes on at 55 kPa.
+            capsys.readouterr()
+            with pytest.raises(FMICallException) as e:
+                s.fmu.setReal([s.vr["p_high"]], [P_ATM + 5e3])
+            assert e.value.status == 3  # fmi2Error
+            # FMPy's default logger prints the FMU's message.
+            logged = capsys.readouterr().out
+            assert "[ERROR] fmi2SetReal" in logged and "p_low" in logged, logged
+            assert s.real("p_high") == new
+        s.step()
+        on, p = bool(s.fmu.getBoolean([inlet])[0]), s.real("p.c1")
+        if was_on and not on:
+            assert p_prev < p_high <= p, (s.t, p_prev, p, p_high)
+            closings[p_high].append(s.t)
+        was_on, p_prev = on, p
+    s.close()
+    assert len(closings[old]) >= 3 and len(closings[new]) >= 6, closings
