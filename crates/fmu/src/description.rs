@@ -11,7 +11,8 @@ use airloop_config::System;
 pub const SYSTEM_FILE: &str = "system.toml";
 /// File name of the export settings inside `resources/`.
 pub const SETTINGS_FILE: &str = "airloop-fmu.toml";
-/// Stop time when the importer gives none, s (about 32 years: "no stop").
+/// Stop time when the importer gives none, s (about 32 years: "no stop"), unless the run's
+/// work limits allow less (a controller sampled at 1 kHz: 11.6 days).
 pub const NO_STOP_S: f64 = 1e9;
 
 /// FMI 2.0 base type of a variable.

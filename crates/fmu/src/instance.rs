@@ -150,6 +150,17 @@ fn read(dir: &Path, file: &str) -> Res<String> {
     std::fs::read_to_string(&p).map_err(|e| format!("cannot read {}: {e}", p.display()))
 }
 
+/// The stop time of an experiment the importer gave none: [`NO_STOP_S`], or as long as the
+/// run's bound on controller samples allows (1e9 samples: 11.6 days at 1 kHz), whichever is
+/// shorter. The engine checks that bound before a run starts, so a longer "no stop" would
+/// make fmi2ExitInitializationMode fail.
+fn no_stop_s(o: &Options) -> f64 {
+    match o.mode {
+        Mode::Sampled { rate_hz } => NO_STOP_S.min(o.limits.max_control_samples as f64 / rate_hz),
+        Mode::EventLocated => NO_STOP_S,
+    }
+}
+
 impl Instance {
     /// `fmi2Instantiate`: reads the system and the settings from `resource_dir` and checks
     /// them against `guid`.
@@ -251,7 +262,6 @@ impl Instance {
             let (net, opts, ctl) = unsafe {
                 let o = &mut (*p).opts;
                 *o = (*p).sys.simulation.clone();
-                o.duration_s = self.stop_s.map_or(NO_STOP_S, |s| s - self.start_s);
                 o.record_hz = None;
                 o.record_from_s = 0.0;
                 o.keep_cycle_times = false;
@@ -262,6 +272,10 @@ impl Instance {
                     // The stepping API samples the controller; event location is not offered.
                     o.mode = Mode::Sampled { rate_hz: 1000.0 };
                 }
+                o.duration_s = match self.stop_s {
+                    Some(s) => s - self.start_s,
+                    None => no_stop_s(o),
+                };
                 if self.settings.with_controller {
                     (*p).ctl = (*p)
                         .sys

@@ -382,3 +382,22 @@ fn working_point_parameters_are_tunable_between_steps() {
     }
     assert_eq!(fmu.real(p_c1), fresh.pressures()[1]);
 }
+
+#[test]
+fn an_experiment_without_stop_time_runs() {
+    // No stopTime: the FMU runs as long as the engine's bound on controller samples allows
+    // (1e9 at 1 kHz: 11.6 days), in both modes; a "no stop" beyond it failed initialization.
+    for with_controller in [true, false] {
+        let settings = Settings { with_controller };
+        let name = format!("nostop{with_controller}");
+        let fmu = Fmu::new(&name, settings);
+        unsafe {
+            assert_eq!(fmi2SetupExperiment(fmu.c, 0, 0.0, 0.0, 0, 0.0), fmi2OK);
+            assert_eq!(fmi2EnterInitializationMode(fmu.c), fmi2OK);
+            assert_eq!(fmi2ExitInitializationMode(fmu.c), fmi2OK, "{}", last_error_of(&name));
+        }
+        assert_eq!(fmu.step(0.0, 1.0), fmi2OK, "{}", last_error_of(&name));
+        assert_eq!(fmu.step(1.0, 2e6), fmi2Error);
+        assert!(last_error_of(&name).contains("stop time"), "{}", last_error_of(&name));
+    }
+}
