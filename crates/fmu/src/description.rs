@@ -11,7 +11,8 @@ use airloop_config::System;
 pub const SYSTEM_FILE: &str = "system.toml";
 /// File name of the export settings inside `resources/`.
 pub const SETTINGS_FILE: &str = "airloop-fmu.toml";
-/// Stop time when the importer gives none, s (about 32 years: "no stop").
+/// Stop time when the importer gives none, s (about 32 years: "no stop"), unless the run's
+/// work limits allow less (a controller sampled at 1 kHz: 11.6 days).
 pub const NO_STOP_S: f64 = 1e9;
 
 /// FMI 2.0 base type of a variable.
@@ -430,7 +431,9 @@ pub fn model_description(sys: &System, system_text: &str, settings: Settings, id
     for v in &vars {
         let (causality, variability, initial) = match (v.causality, v.base) {
             (Causality::Input, _) => ("input", "discrete", None),
-            (Causality::Parameter, _) => ("parameter", "fixed", Some("exact")),
+            // Tunable: fmi2SetReal/String between steps changes the working point (FMI 2.0
+            // §4.2.3), acting from the controller's next sample.
+            (Causality::Parameter, _) => ("parameter", "tunable", Some("exact")),
             (Causality::Output, Base::Real) => ("output", "continuous", Some("calculated")),
             (Causality::Output, _) => ("output", "discrete", Some("calculated")),
         };
@@ -536,6 +539,12 @@ mod tests {
         assert!(xml.contains(r#"name="p.tank""#));
         assert!(xml.contains(r#"<Real unit="Pa"/>"#));
         assert!(xml.contains(r#"<Unit name="Pa">"#));
+        // The working point can be changed between steps.
+        let p_high = xml.lines().find(|l| l.contains(r#"name="p_high""#)).unwrap();
+        assert!(
+            p_high.contains(r#"causality="parameter" variability="tunable""#),
+            "{p_high}"
+        );
         let outputs = variables(&s, Settings { with_controller: true })
             .iter()
             .filter(|v| v.causality == Causality::Output)
