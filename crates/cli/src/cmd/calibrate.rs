@@ -1,7 +1,7 @@
 //! `airloop calibrate SYSTEM --log measured.csv --free ...`: fit chosen parameters of a system
 //! so that its simulated pressures match a measured trace (issue 5, beyond the paper), by the
-//! Levenberg–Marquardt of `airloop_fit::calibrate`. The system's own controller
-//! ([`System::controller_for`]) drives every simulation; t = 0 of the log is the start of the
+//! Levenberg–Marquardt of `airloop_fit::calibrate`. The controller of `--mechanism`'s template,
+//! or without it the system's own program, built by [`System::controller`], drives every simulation; t = 0 of the log is the start of the
 //! simulation from the system's initial state.
 //!
 //! The measured CSV is a measured log as `analyze` reads it (`airloop_analysis::read_log_csv`:
@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::io::Read;
 
 use airloop_analysis::{LogCsvOptions, read_log_csv};
-use airloop_config::System;
+use airloop_config::{Program, System};
 use airloop_control::Mechanism;
 use airloop_engine::{Mode, Options};
 use airloop_fit::units::{DM3_PER_S_BAR, RHO_N, kg_s_to_l_min_anr};
@@ -27,7 +27,7 @@ use clap::Args;
 use serde_json::json;
 
 use super::fit::{sonic_conductance, volume_m3};
-use super::{Result, checked_mechanisms, label, parse_mechanism};
+use super::{Result, checked_mechanisms, label, parse_mechanism, positive_number, sim_message};
 use crate::{systems, units};
 
 const EXAMPLES: &str = "\
@@ -88,6 +88,9 @@ pub struct CalibrateArgs {
     /// before it is read
     #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_MAX_LOG_BYTES)]
     pub max_log_bytes: u64,
+    /// Most integrator steps per simulated second of one simulation; a stiffer one stops with an error [default: 1e5]
+    #[arg(long, value_name = "N", value_parser = positive_number)]
+    pub max_steps_per_s: Option<f64>,
 }
 
 /// `valve_c:inlet1`, `pump_free_flow`, `tank_volume:tank`, `valve_tau:inlet1`.
@@ -286,10 +289,17 @@ pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
         return Err("--every 0: use every N-th row with N >= 1".to_string().into());
     }
     let system = systems::load(&args.system)?;
-    let mechanism = args.mechanism.unwrap_or(system.controller.mechanism);
-    checked_mechanisms(&system, &[mechanism])?;
+    // An explicit --mechanism runs that template, even on a system with its own phase list
+    // (as `run` does); without it, what the system runs by default.
+    let program = match args.mechanism {
+        Some(m) => Program::Template(m),
+        None => system.default_program(),
+    };
+    if let Program::Template(m) = program {
+        checked_mechanisms(&system, &[m])?;
+    }
     let controller = system
-        .controller_for(mechanism, &system.controller.thresholds)
+        .controller(program, &system.controller.thresholds)
         .map_err(|e| e.to_string())?;
     let mut network = system.network.clone();
     for entry in &args.start {
@@ -309,19 +319,30 @@ pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
     } else {
         Mode::EventLocated
     };
+    let mut sim = Options {
+        mode,
+        keep_cycle_times: false,
+        ..system.simulation.clone()
+    };
+    // --max-samples bounds the record here, and the engine's own bound must not be lower.
+    sim.limits.max_record_samples = sim.limits.max_record_samples.max(args.max_samples as u64);
+    if let Some(v) = args.max_steps_per_s {
+        sim.limits.max_steps_per_s = v;
+    }
     let options = CalibrateOptions {
-        sim: Options {
-            mode,
-            keep_cycle_times: false,
-            ..system.simulation.clone()
-        },
+        sim,
         max_iterations: args.max_iterations,
         max_record_samples: args.max_samples,
         ..CalibrateOptions::default()
     };
     let started = std::time::Instant::now();
+    let flags = [
+        ("limits.max_steps_per_s", "--max-steps-per-s"),
+        ("limits.max_record_samples", "--max-samples"),
+    ];
     let res = calibrate(&network, || controller.clone(), &measured, &args.free, &options).map_err(|e| match e {
         CalibrateError::TooLong { .. } => format!("calibrate {}: {e} with --max-samples N", system.name),
+        CalibrateError::Sim(s) => format!("calibrate {}: {}", system.name, sim_message(&s, &flags)),
         e => format!("calibrate {}: {e}", system.name),
     })?;
     let seconds = started.elapsed().as_secs_f64();
@@ -346,7 +367,7 @@ pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
             .collect();
         let v = json!({
             "system": system.name,
-            "mechanism": mechanism.as_str(),
+            "mechanism": program.label(),
             "log": args.log.display().to_string(),
             "nodes": nodes,
             "samples": measured.t_s.len(),
@@ -368,7 +389,7 @@ pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
     println!(
         "calibrate {} under {} against {} ({} samples of {}, t = {} … {} s)",
         system.name,
-        label(mechanism.as_str()),
+        label(program.label()),
         args.log.display(),
         measured.t_s.len(),
         nodes.join(", "),

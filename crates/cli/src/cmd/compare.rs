@@ -7,8 +7,8 @@ use airloop_lab::{RunResult, compare};
 use clap::Args;
 
 use super::{
-    Given, PlotFormat, Result, RunSettings, change_pct, check_experiment, checked_mechanisms, experiment_of, label,
-    num, parse_mechanism, print_json,
+    Given, PlotFormat, Result, RunSettings, change_pct, check_experiment, checked_mechanisms, experiment_of,
+    lab_message, label, num, parse_mechanism, print_json,
 };
 use crate::figures::write_run_plots;
 use crate::systems::{self, DEFAULT_SYSTEM};
@@ -100,10 +100,10 @@ pub fn run(args: &CompareArgs, json: bool) -> Result<()> {
     }
     let mut runs: Vec<RunResult> = Vec::new();
     if custom {
-        runs.push(airloop_lab::run(&system, &base).map_err(|e| format!("{}: {e}", labels[0]))?);
+        runs.push(airloop_lab::run(&system, &base).map_err(|e| format!("{}: {}", labels[0], lab_message(&e)))?);
     } else {
         for (m, r) in mechanisms.iter().zip(compare(&system, &mechanisms, &base)) {
-            runs.push(r.map_err(|e| format!("{}: {e}", label(m.as_str())))?);
+            runs.push(r.map_err(|e| format!("{}: {}", label(m.as_str()), lab_message(&e)))?);
         }
     }
     let written = if args.no_plots {

@@ -25,8 +25,8 @@ pub use show::ShowArgs;
 pub use sweep::SweepArgs;
 
 use airloop_config::{Program, System};
-use airloop_control::{ControlError, Mechanism, ThresholdField, ThresholdRule, Thresholds};
-use airloop_engine::Mode;
+use airloop_control::{ControlError, Mechanism, ThresholdField, ThresholdRule};
+use airloop_engine::{Limits, Mode, SimError};
 use airloop_lab::{Experiment, LabError, mechanisms_of};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
@@ -39,9 +39,13 @@ pub enum CliError {
     #[error("{0}")]
     Msg(String),
     #[error(transparent)]
-    Lab(#[from] LabError),
-    #[error(transparent)]
     Analysis(#[from] airloop_analysis::AnalysisError),
+}
+
+impl From<LabError> for CliError {
+    fn from(e: LabError) -> Self {
+        CliError::Msg(lab_message(&e))
+    }
 }
 
 impl From<String> for CliError {
@@ -84,6 +88,99 @@ pub struct RunSettings {
     /// Act at the exact threshold crossings (event-located) instead of sampling at the system's rate
     #[arg(long)]
     pub events: bool,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+}
+
+/// The engine's bounds on the work of one run (`airloop_engine::Limits`), each defaulting to
+/// the engine's; a run over one stops with an error that names the flag raising it.
+#[derive(Args, Debug, Clone, Default)]
+pub struct LimitArgs {
+    /// Most integrator steps per simulated second (also bounds the sample rate); a stiffer run stops with an error [default: 1e5]
+    #[arg(long, value_name = "N", value_parser = positive_number)]
+    pub max_steps_per_s: Option<f64>,
+    /// Most controller samples of a sampled run (duration × sample rate), checked before it starts [default: 1e9]
+    #[arg(long, value_name = "N", value_parser = count)]
+    pub max_control_samples: Option<u64>,
+    /// Most samples a run keeps in its trace (recorded span × 1 kHz), checked before it starts [default: 5e6]
+    #[arg(long, value_name = "N", value_parser = count)]
+    pub max_trace_samples: Option<u64>,
+}
+
+impl LimitArgs {
+    /// The engine's limits with the ones given here.
+    pub fn apply(&self, limits: &mut Limits) {
+        if let Some(v) = self.max_steps_per_s {
+            limits.max_steps_per_s = v;
+        }
+        if let Some(v) = self.max_control_samples {
+            limits.max_control_samples = v;
+        }
+        if let Some(v) = self.max_trace_samples {
+            limits.max_record_samples = v;
+        }
+    }
+}
+
+/// The flag of run, compare and sweep that raises each field of the engine's `Limits`.
+pub const LIMIT_FLAGS: [(&str, &str); 3] = [
+    ("limits.max_steps_per_s", "--max-steps-per-s"),
+    ("limits.max_control_samples", "--max-control-samples"),
+    ("limits.max_record_samples", "--max-trace-samples"),
+];
+
+/// A lab error in the command line's words: an engine limit is named by the flag that
+/// raises it ([`LIMIT_FLAGS`]), not by its field.
+pub fn lab_message(e: &LabError) -> String {
+    match e {
+        LabError::Sim(s) => sim_message(s, &LIMIT_FLAGS),
+        e => e.to_string(),
+    }
+}
+
+/// A simulation error with each engine limit named by its flag in `flags` (field, flag).
+pub fn sim_message(e: &SimError, flags: &[(&str, &str)]) -> String {
+    let flag_of = |field: &str| flags.iter().find(|(f, _)| *f == field).map(|(_, flag)| *flag);
+    match e {
+        SimError::Limit(l) => match flag_of(l.field) {
+            Some(flag) => format!(
+                "the run is too large: {}, above the limit {flag} {}; change the input, or raise the limit with {flag} N if the run is meant to be this large",
+                l.what,
+                units::eng(l.limit)
+            ),
+            None => e.to_string(),
+        },
+        SimError::WorkBudget { .. } => match flag_of("limits.max_steps_per_s") {
+            Some(flag) => e
+                .to_string()
+                .replace("the budget limits.max_steps_per_s =", &format!("the budget {flag}"))
+                .replace("Raise the limit if", &format!("Raise it with {flag} N if")),
+            None => e.to_string(),
+        },
+        e => e.to_string(),
+    }
+}
+
+/// clap value parser of a count: a whole number >= 1, also in exponent form (`2e7`).
+pub fn count(text: &str) -> std::result::Result<u64, String> {
+    let t = text.trim();
+    let v: f64 = t
+        .parse()
+        .map_err(|_| format!("'{t}' is not a number; give a whole number >= 1, e.g. 2e7"))?;
+    if !(v >= 1.0 && v.fract() == 0.0 && v <= u64::MAX as f64) {
+        return Err(format!("{t} must be a whole number >= 1"));
+    }
+    Ok(v as u64)
+}
+
+/// clap value parser of a positive finite number (`1e6`).
+pub fn positive_number(text: &str) -> std::result::Result<f64, String> {
+    let t = text.trim();
+    let v: f64 = t.parse().map_err(|_| format!("'{t}' is not a number"))?;
+    if !(v.is_finite() && v > 0.0) {
+        return Err(format!("{t} must be a positive number"));
+    }
+    Ok(v)
 }
 
 /// Plot file format.
@@ -101,23 +198,6 @@ impl PlotFormat {
             PlotFormat::Png => "png",
         }
     }
-}
-
-/// The experiment of `mechanism` at the system's working point, with the user's overrides
-/// (`p_high`, `dp` gauge/difference Pa), checked for `mechanism`; the system's custom phase
-/// list instead if it has one (see [`experiment_of`] to choose).
-pub fn experiment(
-    system: &System,
-    mechanism: Mechanism,
-    p_high_pa: Option<f64>,
-    dp_pa: Option<f64>,
-    settings: &RunSettings,
-) -> Result<Experiment> {
-    let program = match system.default_program() {
-        Program::Custom => Program::Custom,
-        Program::Template(_) => Program::Template(mechanism),
-    };
-    experiment_of(system, program, p_high_pa, dp_pa, settings)
 }
 
 /// The experiment of `program` at the system's working point with the user's overrides,
@@ -150,6 +230,7 @@ pub fn experiment_of(
     if settings.events {
         exp.options.mode = Mode::EventLocated;
     }
+    settings.limits.apply(&mut exp.options.limits);
     let given = Given {
         p_high: p_high_pa.is_some(),
         p_low: settings.p_low.is_some(),
@@ -189,21 +270,6 @@ pub fn check_experiment(system: &System, exp: &Experiment, mechanism: Mechanism,
     exp.thresholds(system)
         .validate(mechanism)
         .map_err(|e| threshold_error(&e, exp, given, &mechanism.as_str().to_ascii_uppercase()).into())
-}
-
-/// Working-point checks for a sweep's grid (gauge Pa), as for a recirculating mechanism:
-/// the same rule as [`check_experiment`], atmosphere-independent in gauge terms.
-pub fn check_point(p_high_pa: f64, p_low_pa: f64, dp_pa: f64) -> Result<()> {
-    let th = Thresholds::from_gauge_kpa(0.0, 0.0, 0.0).with_gauge_pa(p_high_pa, p_low_pa, dp_pa);
-    let exp_like = (p_high_pa, p_low_pa, dp_pa);
-    th.validate(Mechanism::Iear).map_err(|e| {
-        let given = Given {
-            p_high: true,
-            p_low: true,
-            dp: true,
-        };
-        threshold_message(&e, exp_like, given, "IEAR").into()
-    })
 }
 
 fn threshold_error(e: &ControlError, exp: &Experiment, given: Given, mechanism: &str) -> String {

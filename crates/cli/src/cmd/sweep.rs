@@ -8,11 +8,14 @@ use airloop_lab::{ResultRow, SweepGrid, sweep};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use super::{PlotFormat, Result, RunSettings, check_point, checked_mechanisms, experiment, label, parse_mechanism};
+use super::{
+    Given, PlotFormat, Result, RunSettings, check_experiment, checked_mechanisms, experiment_of, label, parse_mechanism,
+};
 use crate::figures::sweep_figures;
 use crate::plot::render;
 use crate::systems;
 use crate::units::{self, PressureSet, kpa, table_num as num};
+use airloop_config::Program;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -67,7 +70,9 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<()> {
     }
     let system = systems::load(&args.system)?;
     let mechanisms = checked_mechanisms(&system, &args.mechanism)?;
-    let base = experiment(&system, Mechanism::Dido, None, None, &args.settings)?;
+    // A sweep varies the templates' working point: a file's own phase list has none to vary.
+    let first = mechanisms.first().copied().unwrap_or(Mechanism::Dido);
+    let base = experiment_of(&system, Program::Template(first), None, None, &args.settings)?;
     let grid = SweepGrid {
         mechanisms,
         p_high_pa: args.p_high.clone().map(|s| s.0).unwrap_or_else(|| vec![base.p_high_pa]),
@@ -88,12 +93,24 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<()> {
             .to_string()
             .into());
     }
-    for p in &grid.p_high_pa {
-        for dp in &grid.dp_pa {
-            check_point(*p, base.p_low_pa, *dp)?;
-        }
-    }
     let experiments = grid.experiments(&base);
+    // Every point checked for its own mechanism (control's one threshold rule, against the
+    // system's atmosphere) before the first run starts.
+    let given = Given {
+        p_high: args.p_high.is_some(),
+        p_low: args.settings.p_low.is_some(),
+        dp: args.dp.is_some(),
+    };
+    for e in &experiments {
+        check_experiment(&system, e, e.mechanism, given).map_err(|err| {
+            format!(
+                "{} at p_high = {} kPa, Δp = {} kPa: {err}",
+                label(e.mechanism.as_str()),
+                kpa(e.p_high_pa),
+                kpa(e.dp_pa)
+            )
+        })?;
+    }
     let jobs = args
         .jobs
         .map(usize::from)
@@ -118,10 +135,11 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<()> {
     for (e, r) in experiments.iter().zip(results) {
         rows.push(r.map_err(|err| {
             format!(
-                "{} at p_high = {} kPa, Δp = {} kPa: {err}",
+                "{} at p_high = {} kPa, Δp = {} kPa: {}",
                 label(e.mechanism.as_str()),
                 kpa(e.p_high_pa),
-                kpa(e.dp_pa)
+                kpa(e.dp_pa),
+                super::lab_message(&err)
             )
         })?);
     }
