@@ -142,6 +142,16 @@ fn controller(system: &System, exp: &Experiment) -> Result<airloop_control::Phas
         })
 }
 
+/// The trailing span a run without a full trace records for an indicator window of
+/// `window_s`, s. The window is whole cycles ending at the last complete one, so it starts up
+/// to a cycle before `window_s` from that end, and that end is up to a cycle before the run's:
+/// `window_s` + 2 periods. A window is at least four periods (`widened_window_s`), or 20 s for
+/// cycles up to 5 s: 1.5 × window + 10 s holds both. Memory is then bounded by the window,
+/// whatever the duration.
+pub fn record_span_s(window_s: f64) -> f64 {
+    1.5 * window_s + 10.0
+}
+
 /// Runs `exp` on `system` and computes its indicators over the trailing window.
 pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
     if exp.custom && exp.thresholds(system) != system.controller.thresholds {
@@ -158,14 +168,12 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
             ),
         });
     }
-    let mut ctl = controller(system, exp)?;
     let mut opts = exp.options.clone();
     if opts.record_hz.is_none() || !exp.full_trace {
         opts.record_hz = Some(exp.indicator_rate_hz);
     }
     if !exp.full_trace {
-        // The second half of the run: room for a window widened for slow actuators (below).
-        opts.record_from_s = (opts.duration_s - (1.5 * exp.window_s + 10.0).max(0.5 * opts.duration_s)).max(0.0);
+        opts.record_from_s = (opts.duration_s - record_span_s(exp.window_s)).max(0.0);
     }
     // Two recorded samples are the least the indicators need (U6: "the record has 1 samples").
     let record_hz = opts.record_hz.unwrap_or(exp.indicator_rate_hz);
@@ -177,7 +185,17 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
         }
         .into());
     }
-    let outcome = simulate(&system.network, &mut ctl, &opts)?;
+    let mut outcome = simulate(&system.network, &mut controller(system, exp)?, &opts)?;
+    if !exp.full_trace && opts.record_from_s > 0.0 && outcome.stall.is_none() {
+        // A slow actuator's window is widened to its last cycles (below), which the record
+        // may not hold: known from the controller's cycle ends over the whole run, it is run
+        // once more recording what that window needs (deterministic: the same run).
+        let span = record_span_s(airloop_analysis::widened_window_s(exp.window_s, &outcome.cycle_ends_s));
+        if span > opts.duration_s - opts.record_from_s {
+            opts.record_from_s = (opts.duration_s - span).max(0.0);
+            outcome = simulate(&system.network, &mut controller(system, exp)?, &opts)?;
+        }
+    }
     let recirc = !exp.custom && exp.mechanism.recirculates();
     let mut row = ResultRow {
         mechanism: exp.program().label().into(),
