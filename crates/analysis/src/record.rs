@@ -17,10 +17,25 @@ pub enum GapRule {
 }
 
 impl Default for GapRule {
-    /// Ten times the median step: a logger at a fixed rate never jitters that much, and a
-    /// fixed-rate simulation recording with extra samples at events only has shorter steps.
+    /// [`GapRule::DEFAULT_FACTOR`] times the median step.
     fn default() -> Self {
-        GapRule::RelativeToMedian(10.0)
+        GapRule::RelativeToMedian(GapRule::DEFAULT_FACTOR)
+    }
+}
+
+impl GapRule {
+    /// Factor of the default rule: a step above ten times the median step is a gap. A logger
+    /// at a fixed rate never jitters that much, and a fixed-rate simulation recording with
+    /// extra samples at events only has shorter steps. The one gap rule of measured logs:
+    /// `fit`'s bench-log readers use it too.
+    pub const DEFAULT_FACTOR: f64 = 10.0;
+
+    /// Checks that `t` (s) strictly increases without a gap under this rule. Errors:
+    /// [`AnalysisError::DuplicateTime`], [`AnalysisError::UnsortedTime`],
+    /// [`AnalysisError::TimeGap`] (at [`RowRef::Sample`] index of the sample after the gap),
+    /// [`AnalysisError::InvalidParameter`] for a rule with a non-positive bound.
+    pub fn check(&self, t: &[f64]) -> Result<()> {
+        check_time(t, *self)
     }
 }
 
@@ -253,7 +268,11 @@ pub(crate) fn check_time(t: &[f64], rule: GapRule) -> Result<()> {
             }
             let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
             steps.sort_by(f64::total_cmp);
-            k * steps[steps.len() / 2]
+            // Fewer than two samples have no step, and so no gap.
+            match steps.get(steps.len() / 2) {
+                Some(median) => k * median,
+                None => return Ok(()),
+            }
         }
     };
     for i in 1..t.len() {

@@ -7,6 +7,8 @@ use std::collections::HashMap;
 use std::io::Read;
 use std::path::Path;
 
+use airloop_analysis::{AnalysisError, GapRule, RowRef};
+
 use crate::error::LogError;
 use crate::units::{P_ATM_PA, gauge_kpa_to_abs_pa};
 
@@ -15,7 +17,9 @@ use crate::units::{P_ATM_PA, gauge_kpa_to_abs_pa};
 pub struct LogLimits {
     /// Fewest samples per test.
     pub min_points: usize,
-    /// A time step above this multiple of the test's median step is a gap.
+    /// A time step above this multiple of the test's median step is a gap: analysis's rule
+    /// ([`GapRule::RelativeToMedian`], default [`GapRule::DEFAULT_FACTOR`]), so that `fit`
+    /// and `analyze` refuse the same gaps.
     pub max_gap_factor: f64,
     /// Most bytes read from a log ([`DEFAULT_MAX_LOG_BYTES`]); a larger one is refused when the
     /// bound is reached, so memory stays a small multiple of it.
@@ -31,7 +35,7 @@ impl Default for LogLimits {
     fn default() -> Self {
         Self {
             min_points: 20,
-            max_gap_factor: 5.0,
+            max_gap_factor: GapRule::DEFAULT_FACTOR,
             max_bytes: DEFAULT_MAX_LOG_BYTES,
         }
     }
@@ -176,11 +180,14 @@ impl<R: Read> Read for LastByte<R> {
 }
 
 fn parse<R: Read>(rdr: R, spec: &[Column], limits: LogLimits) -> Result<Table, LogError> {
-    if !(limits.max_gap_factor > 1.0) {
+    // The gap rule's own check of its factor, before the file is read.
+    if let Err(AnalysisError::InvalidParameter { value, allowed, .. }) =
+        GapRule::RelativeToMedian(limits.max_gap_factor).check(&[])
+    {
         return Err(LogError::InvalidOption {
             name: "max_gap_factor",
-            value: limits.max_gap_factor,
-            allowed: "> 1",
+            value,
+            allowed,
         });
     }
     let mut csv = csv::ReaderBuilder::new()
@@ -375,24 +382,28 @@ fn check_time(g: &Group, limits: LogLimits) -> Result<(), LogError> {
             });
         }
     }
-    let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
-    let mid = steps.len() / 2;
-    let median = *steps.select_nth_unstable_by(mid, f64::total_cmp).1;
-    let limit = limits.max_gap_factor * median;
-    for i in 1..t.len() {
-        let step = t[i] - t[i - 1];
-        if step > limit {
-            return Err(LogError::Gap {
-                row: g.rows[i],
-                column,
-                step_s: step,
-                limit_s: limit,
-                factor: limits.max_gap_factor,
-                median_s: median,
-            });
-        }
+    match GapRule::RelativeToMedian(limits.max_gap_factor).check(t) {
+        Err(AnalysisError::TimeGap {
+            row: RowRef::Sample(i),
+            step_s,
+            max_step_s,
+            ..
+        }) => Err(LogError::Gap {
+            row: g.rows[i],
+            column,
+            step_s,
+            limit_s: max_step_s,
+            factor: limits.max_gap_factor,
+            median_s: max_step_s / limits.max_gap_factor,
+        }),
+        Err(AnalysisError::InvalidParameter { value, allowed, .. }) => Err(LogError::InvalidOption {
+            name: "max_gap_factor",
+            value,
+            allowed,
+        }),
+        // Time was checked increasing above, row by row of the file.
+        _ => Ok(()),
     }
-    Ok(())
 }
 
 fn to_abs(v: Vec<f64>) -> Vec<f64> {
@@ -527,4 +538,57 @@ pub fn read_valve_pulse_log_file(
     limits: LogLimits,
 ) -> Result<Vec<ValvePulse>, LogError> {
     read_valve_pulse_log(std::io::BufReader::new(open(path.as_ref())?), pulse_s, limits)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// 40 samples 1 ms apart, the step before the 21st `step_ms` long.
+    fn times(step_ms: f64) -> Vec<f64> {
+        (0..40)
+            .map(|i| i as f64 * 1e-3 + if i >= 21 { (step_ms - 1.0) * 1e-3 } else { 0.0 })
+            .collect()
+    }
+
+    #[test]
+    fn fit_and_analysis_refuse_the_same_gaps() {
+        // 7 ms between 1 ms samples: fit refused it (5 × the median), analysis took it (10 ×).
+        for (step_ms, gap) in [(7.0, false), (9.9, false), (10.5, true), (100.0, true)] {
+            let t = times(step_ms);
+            let mut csv = String::from("t_s,p_tank_kpa,p_c1_kpa\n");
+            for x in &t {
+                csv += &format!("{x},10.0,5.0\n");
+            }
+            let fit = read_pump_log(csv.as_bytes(), LogLimits::default());
+            let analysis = airloop_analysis::read_log_csv(csv.as_bytes(), &Default::default());
+            assert_eq!(
+                matches!(fit, Err(LogError::Gap { .. })),
+                gap,
+                "fit, {step_ms} ms: {fit:?}"
+            );
+            let analysis_gap = matches!(analysis, Err(AnalysisError::TimeGap { .. }));
+            assert_eq!(analysis_gap, gap, "analysis, {step_ms} ms: {:?}", analysis.err());
+            if let Err(LogError::Gap {
+                row, limit_s, median_s, ..
+            }) = fit
+            {
+                // Header is row 1: the 22nd sample is on row 23.
+                assert_eq!(row, 23);
+                assert!((median_s - 1e-3).abs() < 1e-12 && (limit_s - 1e-2).abs() < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn a_gap_factor_below_one_is_refused_before_the_log_is_read() {
+        let limits = LogLimits {
+            max_gap_factor: 0.5,
+            ..LogLimits::default()
+        };
+        match read_pump_log("t_s,p_tank_kpa\n".as_bytes(), limits) {
+            Err(LogError::InvalidOption { name, value, .. }) => assert_eq!((name, value), ("max_gap_factor", 0.5)),
+            other => panic!("{other:?}"),
+        }
+    }
 }
