@@ -1,6 +1,8 @@
 //! Quantities with units at the command line's edge: `75kPa`, `0.75 bar`, `60s`, `2.5W`,
 //! ranges `50kPa..100kPa:10kPa` and lists `5kPa,10kPa`. Everything is returned in SI (Pa, s,
-//! W); pressures stay as the user wrote them (gauge, as in the paper).
+//! W); pressures are gauge as in the paper, or absolute when marked `abs` (`176kPa abs`),
+//! and a [`Pressure`] keeps which, so that it is converted once, against the atmosphere of the
+//! system it applies to.
 //!
 //! Single quantities are read by the config crate's `units` (the same units as system files);
 //! ranges and lists are the command line's own. These are clap value parsers, so their error
@@ -17,12 +19,51 @@ pub const MAX_SWEEP_AXIS_POINTS: usize = 1_000_000;
 
 use airloop_config::units as cfg;
 
-/// Atmosphere for `abs` pressures given on the command line (docs/model.md §2).
-const P_ATM_PA: f64 = 101_325.0;
+/// A pressure as written on the command line: gauge, or absolute when marked `abs`, Pa.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Pressure {
+    Gauge(f64),
+    Abs(f64),
+}
 
-/// A gauge pressure, Pa: `75kPa`, `0.75bar`, `75000Pa`; `176kPa abs` is converted to gauge.
+impl Pressure {
+    /// Gauge, Pa, against `p_atm_pa`: the atmosphere of the system the value applies to (its
+    /// `[air] p_atm`), the one conversion of a command-line pressure.
+    pub fn gauge_pa(self, p_atm_pa: f64) -> f64 {
+        match self {
+            Pressure::Gauge(g) => g,
+            Pressure::Abs(a) => a - p_atm_pa,
+        }
+    }
+
+    fn value(self) -> f64 {
+        match self {
+            Pressure::Gauge(v) | Pressure::Abs(v) => v,
+        }
+    }
+
+    fn with_value(self, v: f64) -> Pressure {
+        match self {
+            Pressure::Gauge(_) => Pressure::Gauge(v),
+            Pressure::Abs(_) => Pressure::Abs(v),
+        }
+    }
+}
+
+/// A pressure: `75kPa`, `0.75bar`, `75000Pa` (gauge), `176kPa abs` (absolute).
+pub fn pressure(text: &str) -> Result<Pressure, String> {
+    let r = cfg::read(text.trim(), cfg::Dimension::Pressure, airloop_model::air::RHO_N).map_err(|e| e.to_string())?;
+    Ok(if r.absolute {
+        Pressure::Abs(r.si)
+    } else {
+        Pressure::Gauge(r.si)
+    })
+}
+
+/// A gauge pressure, Pa, for the virtual rig, whose tanks vent to the model's standard
+/// atmosphere (`airloop_model::air::P_ATM_PA`): an `abs` value is converted against it.
 pub fn pressure_pa(text: &str) -> Result<f64, String> {
-    cfg::pressure_gauge(text.trim(), P_ATM_PA).map_err(|e| e.to_string())
+    pressure(text).map(|p| p.gauge_pa(airloop_model::air::P_ATM_PA))
 }
 
 /// A pressure difference, Pa (Δp): `10kPa`.
@@ -48,32 +89,59 @@ pub fn power_w(text: &str) -> Result<f64, String> {
     Ok(w)
 }
 
-/// A set of pressures, Pa (a newtype so clap takes it as one value, not as repeats).
+/// A set of values, Pa (a newtype so clap takes it as one value, not as repeats).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PressureSet(pub Vec<f64>);
+
+/// A set of pressures as written (gauge or `abs`), converted against a system's atmosphere
+/// with [`Pressure::gauge_pa`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pressures(pub Vec<Pressure>);
 
 /// clap value parser of a [`PressureSet`]; see [`pressure_set_pa`].
 pub fn pressure_set(text: &str) -> Result<PressureSet, String> {
     pressure_set_pa(text).map(PressureSet)
 }
 
-/// clap value parser of a sweep axis: a [`PressureSet`] of up to [`MAX_SWEEP_AXIS_POINTS`].
-pub fn sweep_pressure_set(text: &str) -> Result<PressureSet, String> {
-    pressure_set_bounded(text, MAX_SWEEP_AXIS_POINTS).map(PressureSet)
+/// clap value parser of a sweep's pressure axis: up to [`MAX_SWEEP_AXIS_POINTS`] pressures.
+pub fn sweep_pressure_set(text: &str) -> Result<Pressures, String> {
+    expand(text, MAX_SWEEP_AXIS_POINTS, &pressure).map(Pressures)
 }
 
-/// Pressures, Pa: a range `LO..HI:STEP` (HI included when the steps land on it), a comma list
-/// `5kPa,10kPa`, or a single value; at most [`MAX_RANGE_POINTS`].
+/// clap value parser of a sweep's axis of differences (Δp, `abs` refused): up to
+/// [`MAX_SWEEP_AXIS_POINTS`] values.
+pub fn sweep_difference_set(text: &str) -> Result<PressureSet, String> {
+    let as_gauge = |t: &str| pressure_difference_pa(t).map(Pressure::Gauge);
+    expand(text, MAX_SWEEP_AXIS_POINTS, &as_gauge).map(|v| PressureSet(v.into_iter().map(Pressure::value).collect()))
+}
+
+/// Gauge pressures for the virtual rig, Pa (see [`pressure_pa`]): a range `LO..HI:STEP` (HI
+/// included when the steps land on it), a comma list `5kPa,10kPa`, or a single value; at most
+/// [`MAX_RANGE_POINTS`].
 pub fn pressure_set_pa(text: &str) -> Result<Vec<f64>, String> {
-    pressure_set_bounded(text, MAX_RANGE_POINTS)
+    let v = expand(text, MAX_RANGE_POINTS, &pressure)?;
+    Ok(v.into_iter()
+        .map(|p| p.gauge_pa(airloop_model::air::P_ATM_PA))
+        .collect())
 }
 
-fn pressure_set_bounded(text: &str, max_points: usize) -> Result<Vec<f64>, String> {
+/// A range `LO..HI:STEP` (both ends gauge or both `abs`; the step a difference) or a comma
+/// list of values read by `read`, at most `max_points`.
+fn expand(
+    text: &str,
+    max_points: usize,
+    read: &dyn Fn(&str) -> Result<Pressure, String>,
+) -> Result<Vec<Pressure>, String> {
     if let Some((lo, rest)) = text.split_once("..") {
         let (hi, step) = rest
             .split_once(':')
             .ok_or_else(|| format!("range '{text}' needs a step: LO..HI:STEP, e.g. 50kPa..100kPa:10kPa"))?;
-        let (lo, hi, step) = (pressure_pa(lo)?, pressure_pa(hi)?, pressure_pa(step)?);
+        let (lo, hi, step) = (read(lo)?, read(hi)?, pressure_difference_pa(step)?);
+        if std::mem::discriminant(&lo) != std::mem::discriminant(&hi) {
+            return Err(format!("range '{text}': give both ends gauge, or both `abs`"));
+        }
+        let kind = lo;
+        let (lo, hi) = (lo.value(), hi.value());
         if step <= 0.0 {
             return Err(format!("range '{text}': the step must be positive"));
         }
@@ -91,10 +159,9 @@ fn pressure_set_bounded(text: &str, max_points: usize) -> Result<Vec<f64>, Strin
                 eng(step)
             ));
         }
-        return Ok((0..n as usize).map(|i| lo + i as f64 * step).collect());
+        return Ok((0..n as usize).map(|i| kind.with_value(lo + i as f64 * step)).collect());
     }
-    let v: Vec<f64> = text.split(',').map(pressure_pa).collect::<Result<_, _>>()?;
-    Ok(v)
+    text.split(',').map(read).collect()
 }
 
 /// Numbers in messages, in engineering form for extreme magnitudes (the analysis crate's rule).
@@ -145,6 +212,17 @@ mod tests {
     }
 
     #[test]
+    fn an_absolute_pressure_stays_absolute_until_a_system_converts_it() {
+        assert_eq!(pressure("176kPa abs").unwrap(), Pressure::Abs(176e3));
+        assert_eq!(pressure("75kPa").unwrap(), Pressure::Gauge(75e3));
+        // At altitude (90 kPa), 176 kPa abs is 86 kPa above the lab's atmosphere, not 74.675.
+        assert_eq!(pressure("176kPa abs").unwrap().gauge_pa(90e3), 86e3);
+        assert_eq!(pressure("75kPa").unwrap().gauge_pa(90e3), 75e3);
+        let v = sweep_pressure_set("170kPa abs..180kPa abs:5kPa").unwrap().0;
+        assert_eq!(v, [Pressure::Abs(170e3), Pressure::Abs(175e3), Pressure::Abs(180e3)]);
+    }
+
+    #[test]
     fn a_bare_number_or_unknown_unit_is_refused_with_the_allowed_units() {
         let e = pressure_pa("75").unwrap_err();
         assert!(e.contains("unit is missing") && e.contains("kPa"), "{e}");
@@ -189,6 +267,13 @@ mod tests {
         let e = sweep_pressure_set("50kPa..100kPa:1e-300Pa").unwrap_err();
         assert!(e.contains("at most 1000000"), "{e}");
         assert_eq!(sweep_pressure_set("20kPa..119kPa:1Pa").unwrap().0.len(), 99_001);
+        let e = sweep_pressure_set("176kPa abs..80kPa:1kPa").unwrap_err();
+        assert!(e.contains("both `abs`"), "{e}");
+        assert!(
+            sweep_difference_set("5kPa abs")
+                .unwrap_err()
+                .contains("cannot be absolute")
+        );
         assert!(e.len() < 200, "{e}");
     }
 }

@@ -34,9 +34,9 @@ pub struct CompareArgs {
     /// Mechanisms, comma-separated: dido, iear, eear, iear+eear [default: all the system supports; a system with its own phase list runs that list only]
     #[arg(long, value_delimiter = ',', value_parser = parse_mechanism)]
     pub mechanism: Vec<Mechanism>,
-    /// Inflation threshold p_high, gauge (Pa, kPa, bar) [default: the system's]
-    #[arg(long, value_name = "P", value_parser = units::pressure_pa)]
-    pub p_high: Option<f64>,
+    /// Inflation threshold p_high, gauge (Pa, kPa, bar), or absolute with `abs` [default: the system's]
+    #[arg(long, value_name = "P", value_parser = units::pressure)]
+    pub p_high: Option<units::Pressure>,
     /// IEAR recirculation stops when the chambers differ by Δp (Pa, kPa, bar) [default: the system's]
     #[arg(long, value_name = "P", value_parser = units::pressure_difference_pa)]
     pub dp: Option<f64>,

@@ -31,7 +31,7 @@ use airloop_lab::{Experiment, LabError, mechanisms_of};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
-use crate::units;
+use crate::units::{self, Pressure};
 
 /// An error the user gets to read; `main` prints it and exits with a failure code.
 #[derive(Debug, thiserror::Error)]
@@ -79,9 +79,9 @@ pub fn parse_mechanism_label(s: &str) -> std::result::Result<String, String> {
 /// Run settings shared by compare, run and sweep; each defaults to the system's own.
 #[derive(Args, Debug, Clone, Default)]
 pub struct RunSettings {
-    /// Venting threshold p_low, gauge (Pa, kPa, bar) [default: the system's]
-    #[arg(long, value_name = "P", value_parser = units::pressure_pa)]
-    pub p_low: Option<f64>,
+    /// Venting threshold p_low, gauge (Pa, kPa, bar), or absolute with `abs` [default: the system's]
+    #[arg(long, value_name = "P", value_parser = units::pressure)]
+    pub p_low: Option<Pressure>,
     /// Simulated time per run (s, ms, min); indicators average its last 20 s [default: the system's]
     #[arg(long, value_name = "T", value_parser = units::duration_s)]
     pub duration: Option<f64>,
@@ -200,12 +200,12 @@ impl PlotFormat {
     }
 }
 
-/// The experiment of `program` at the system's working point with the user's overrides,
-/// checked before any simulation starts.
+/// The experiment of `program` at the system's working point with the user's overrides
+/// (`abs` ones converted against the system's atmosphere), checked before any simulation starts.
 pub fn experiment_of(
     system: &System,
     program: Program,
-    p_high_pa: Option<f64>,
+    p_high: Option<Pressure>,
     dp_pa: Option<f64>,
     settings: &RunSettings,
 ) -> Result<Experiment> {
@@ -215,11 +215,11 @@ pub fn experiment_of(
     };
     let mut exp = Experiment::from_system(system, mechanism);
     exp.custom = program == Program::Custom;
-    if let Some(p) = p_high_pa {
-        exp.p_high_pa = p;
+    if let Some(p) = p_high {
+        exp.p_high_pa = p.gauge_pa(exp.p_atm_pa);
     }
     if let Some(p) = settings.p_low {
-        exp.p_low_pa = p;
+        exp.p_low_pa = p.gauge_pa(exp.p_atm_pa);
     }
     if let Some(dp) = dp_pa {
         exp.dp_pa = dp;
@@ -232,7 +232,7 @@ pub fn experiment_of(
     }
     settings.limits.apply(&mut exp.options.limits);
     let given = Given {
-        p_high: p_high_pa.is_some(),
+        p_high: p_high.is_some(),
         p_low: settings.p_low.is_some(),
         dp: dp_pa.is_some(),
     };

@@ -32,9 +32,9 @@ pub struct RunArgs {
     /// Mechanism: dido, iear, eear, iear+eear [default: the system's own phase list, else its mechanism]
     #[arg(long, value_parser = parse_mechanism)]
     pub mechanism: Option<Mechanism>,
-    /// Inflation threshold p_high, gauge (Pa, kPa, bar) [default: the system's]
-    #[arg(long, value_name = "P", value_parser = units::pressure_pa)]
-    pub p_high: Option<f64>,
+    /// Inflation threshold p_high, gauge (Pa, kPa, bar), or absolute with `abs` [default: the system's]
+    #[arg(long, value_name = "P", value_parser = units::pressure)]
+    pub p_high: Option<units::Pressure>,
     /// IEAR recirculation stops when the chambers differ by Δp (Pa, kPa, bar) [default: the system's]
     #[arg(long, value_name = "P", value_parser = units::pressure_difference_pa)]
     pub dp: Option<f64>,

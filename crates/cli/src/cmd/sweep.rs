@@ -14,7 +14,7 @@ use super::{
 use crate::figures::sweep_figures;
 use crate::plot::render;
 use crate::systems;
-use crate::units::{self, PressureSet, kpa, table_num as num};
+use crate::units::{self, PressureSet, Pressures, kpa, table_num as num};
 use airloop_config::Program;
 
 const EXAMPLES: &str = "\
@@ -32,11 +32,11 @@ CSV as <stem>_frequency.<ext> and <stem>_energy.<ext>.";
 pub struct SweepArgs {
     /// System: an embedded name (see `airloop systems`) or a system file
     pub system: String,
-    /// p_high values, gauge: LO..HI:STEP or a comma list [default: the system's]
+    /// p_high values, gauge (or `abs`, against the system's atmosphere): LO..HI:STEP or a comma list [default: the system's]
     #[arg(long, value_name = "SET", value_parser = units::sweep_pressure_set)]
-    pub p_high: Option<PressureSet>,
+    pub p_high: Option<Pressures>,
     /// Δp values (IEAR): LO..HI:STEP or a comma list [default: the system's]
-    #[arg(long, value_name = "SET", value_parser = units::sweep_pressure_set)]
+    #[arg(long, value_name = "SET", value_parser = units::sweep_difference_set)]
     pub dp: Option<PressureSet>,
     /// Mechanisms, comma-separated [default: all the system supports]
     #[arg(long, value_delimiter = ',', value_parser = parse_mechanism)]
@@ -75,7 +75,10 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<()> {
     let base = experiment_of(&system, Program::Template(first), None, None, &args.settings)?;
     let grid = SweepGrid {
         mechanisms,
-        p_high_pa: args.p_high.clone().map(|s| s.0).unwrap_or_else(|| vec![base.p_high_pa]),
+        p_high_pa: args.p_high.as_ref().map_or_else(
+            || vec![base.p_high_pa],
+            |s| s.0.iter().map(|p| p.gauge_pa(base.p_atm_pa)).collect(),
+        ),
         dp_pa: args.dp.clone().map(|s| s.0).unwrap_or_else(|| vec![base.dp_pa]),
     };
     let runs = grid.runs().filter(|&n| n as u64 <= args.max_runs).ok_or_else(|| {
