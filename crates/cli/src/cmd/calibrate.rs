@@ -88,9 +88,9 @@ pub struct CalibrateArgs {
     /// before it is read
     #[arg(long, value_name = "BYTES", default_value_t = DEFAULT_MAX_LOG_BYTES)]
     pub max_log_bytes: u64,
-    /// Most integrator steps per simulated second of one simulation; a stiffer one stops with an error [default: 1e5]
-    #[arg(long, value_name = "N", value_parser = positive_number)]
-    pub max_steps_per_s: Option<f64>,
+    /// Most integrator steps per simulated second of one simulation; a stiffer one stops with an error
+    #[arg(long, value_name = "N", value_parser = positive_number, default_value_t = airloop_engine::Limits::default().max_steps_per_s)]
+    pub max_steps_per_s: f64,
 }
 
 /// `valve_c:inlet1`, `pump_free_flow`, `tank_volume:tank`, `valve_tau:inlet1`.
@@ -326,9 +326,7 @@ pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
     };
     // --max-samples bounds the record here, and the engine's own bound must not be lower.
     sim.limits.max_record_samples = sim.limits.max_record_samples.max(args.max_samples as u64);
-    if let Some(v) = args.max_steps_per_s {
-        sim.limits.max_steps_per_s = v;
-    }
+    sim.limits.max_steps_per_s = args.max_steps_per_s;
     let options = CalibrateOptions {
         sim,
         max_iterations: args.max_iterations,
