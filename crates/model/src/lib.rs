@@ -8,7 +8,8 @@
 //! - [`valve`]: the open degree Γ(t) of slow solenoid valves (S40, S41);
 //! - [`pump`]: pump flow and power curves (S35, S36);
 //! - [`network`]: nodes, actuators, passages, valves and pumps of any shape;
-//! - [`dynamics`]: the pressure rates of S11 for the whole network.
+//! - [`dynamics`]: the pressure rates of S11 for the whole network;
+//! - [`plausible`]: the plausibility range of each kind of parameter, checked at load.
 //!
 //! ```
 //! use airloop_model::flow::Iso6358;
@@ -22,6 +23,7 @@ pub mod air;
 pub mod dynamics;
 pub mod flow;
 pub mod network;
+pub mod plausible;
 pub mod pump;
 pub mod valve;
 pub mod volume;
