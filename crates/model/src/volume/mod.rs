@@ -12,7 +12,7 @@ mod tabulated;
 
 pub use bundle::{Bundle, triple_bellows_equilibrium_numeric};
 pub use double_bellows::DoubleBellows;
-pub use linear::LinearCompliance;
+pub use linear::{LinearCompliance, NotSpd};
 pub use tabulated::Tabulated;
 
 use serde::{Deserialize, Serialize};
