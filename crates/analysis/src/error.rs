@@ -139,6 +139,19 @@ pub enum AnalysisError {
         Num(*value)
     )]
     PressureNotPositive { column: String, row: RowRef, value: f64 },
+    /// A log cell whose pressure, as written, is at or below absolute zero.
+    #[error(
+        "column '{column}', {row}: '{text}' is {} Pa absolute; allowed: a pressure above absolute zero (a gauge column is read against an atmosphere of {} Pa)",
+        Num(*absolute_pa),
+        Num(*atmosphere_pa)
+    )]
+    PressureCellNotPositive {
+        column: String,
+        row: RowRef,
+        text: String,
+        absolute_pa: f64,
+        atmosphere_pa: f64,
+    },
     /// Fewer cycle starts than the analysis needs.
     #[error("found {found} cycle starts from {source_desc}; at least {needed} are needed (that is {} complete cycles)", needed.saturating_sub(1))]
     TooFewCycles {

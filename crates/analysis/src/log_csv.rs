@@ -468,7 +468,18 @@ fn check_cell(column: &Column, value: f64, text: &str, row: RowRef) -> Result<f6
             expected: column.expected(),
         });
     }
-    Ok(column.scale * value + column.offset)
+    let si = column.scale * value + column.offset;
+    // Checked here, where the text is known: the record's check sees only the absolute Pa.
+    if matches!(column.target, Target::Tank | Target::Chamber(_)) && si <= 0.0 {
+        return Err(AnalysisError::PressureCellNotPositive {
+            column: column.header.clone(),
+            row,
+            text: text.to_string(),
+            absolute_pa: si,
+            atmosphere_pa: column.offset,
+        });
+    }
+    Ok(si)
 }
 
 impl Column {
@@ -507,5 +518,18 @@ mod tests {
             }
         );
         assert!(e.to_string().contains("kpa_abs"));
+    }
+
+    #[test]
+    fn a_pressure_below_absolute_zero_is_shown_as_written() {
+        let c = classify("p_tank_kpa", P_ATM_PA).unwrap().unwrap();
+        let e = check_cell(&c, -1000.0, "-1000", RowRef::Line(7)).unwrap_err();
+        let m = e.to_string();
+        // -1000 kPa gauge is -898675 Pa absolute: the cell as the log has it comes first.
+        assert!(m.contains("'p_tank_kpa', line 7: '-1000'"), "{m}");
+        assert!(m.contains("absolute zero"), "{m}");
+        let abs = classify("p_c1_kpa_abs", P_ATM_PA).unwrap().unwrap();
+        assert!(check_cell(&abs, 0.0, "0", RowRef::Line(3)).is_err());
+        assert_eq!(check_cell(&c, -100.0, "-100", RowRef::Line(3)), Ok(1325.0));
     }
 }
