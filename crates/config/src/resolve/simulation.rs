@@ -1,5 +1,7 @@
 //! `[simulation]`: duration, control mode, recording and integrator.
 
+use airloop_engine::{LimitExceeded, SimError};
+
 use super::*;
 
 pub(super) fn simulation(ctx: &Ctx, s: Option<&RawSimulation>) -> R<Options> {
@@ -99,7 +101,33 @@ pub(super) fn simulation(ctx: &Ctx, s: Option<&RawSimulation>) -> R<Options> {
     if let Some(k) = s.keep_cycle_times {
         o.keep_cycle_times = k;
     }
-    o.validate()
-        .map_err(|e| ctx.err(ErrorKind::Invalid, At::path("simulation"), e.to_string()))?;
+    o.validate().map_err(|e| match &e {
+        SimError::Limit(l) => match limit_key(s, &o, l) {
+            // The value as written first: the engine's message has it in SI.
+            Some((key, v)) => ctx.invalid(v, &format!("simulation.{key}"), format!("{key} = {}: {e}", text_of(v))),
+            None => ctx.err(ErrorKind::Invalid, At::path("simulation"), e.to_string()),
+        },
+        _ => ctx.err(ErrorKind::Invalid, At::path("simulation"), e.to_string()),
+    })?;
     Ok(o)
+}
+
+/// The `[simulation]` key written that makes the run exceed the engine's limit `l` (by the
+/// limit's field, which names what it bounds), and its value; `None` if only defaults do.
+fn limit_key<'s>(s: &'s RawSimulation, o: &Options, l: &LimitExceeded) -> Option<(&'static str, &'s S<Q>)> {
+    let written =
+        |keys: &[(&'static str, &'s Option<S<Q>>)]| keys.iter().find_map(|(k, v)| v.as_ref().map(|v| (*k, v)));
+    match l.field {
+        "limits.max_steps_per_s" if matches!(o.integrator, IntegratorKind::Rk4Fixed { .. }) && s.step.is_some() => {
+            written(&[("step", &s.step), ("sample_rate", &s.sample_rate)])
+        }
+        "limits.max_steps_per_s" => written(&[("sample_rate", &s.sample_rate), ("step", &s.step)]),
+        "limits.max_control_samples" => written(&[("sample_rate", &s.sample_rate), ("duration", &s.duration)]),
+        "limits.max_record_samples" => written(&[
+            ("record_rate", &s.record_rate),
+            ("duration", &s.duration),
+            ("record_from", &s.record_from),
+        ]),
+        _ => None,
+    }
 }
