@@ -236,9 +236,23 @@ fn pump_hysteresis(
                 },
             };
             let path = format!("controller.{field}");
+            // As written (gauge or `abs`), not control's absolute Pa.
+            let shown =
+                |v: Option<&S<Q>>, pa: f64| v.map_or_else(|| format!("{} kPa (the default)", kpa(pa - atm)), text_of);
+            let msg = match &e {
+                airloop_control::ControlError::PumpThresholdOrder { .. } => format!(
+                    "pump hysteresis: p_tank_low = {} must be below p_tank_high = {}",
+                    shown(c.p_tank_low.as_ref(), low),
+                    shown(c.p_tank_high.as_ref(), high)
+                ),
+                _ => format!(
+                    "{field} = {} is not allowed; {e}",
+                    shown(at, if field == "p_tank_low" { low } else { high })
+                ),
+            };
             match at {
-                Some(s) => ctx.err(ErrorKind::Invalid, At::span(span(s), path), e.to_string()),
-                None => ctx.err(ErrorKind::Invalid, At::path(path), e.to_string()),
+                Some(s) => ctx.err(ErrorKind::Invalid, At::span(span(s), path), msg),
+                None => ctx.err(ErrorKind::Invalid, At::path(path), msg),
             }
         })?));
     }
