@@ -203,3 +203,138 @@ fn the_resolved_file_of_a_system_at_altitude_keeps_its_thresholds() {
         Some(90e3 + 125e3)
     );
 }
+
+// ---------------------------------------------------------------------------------------------
+// The mutation test's findings (lab/tests/mutation.rs): each refused at load, with the field,
+// the value as written and what is allowed.
+
+#[test]
+fn the_pump_hysteresis_shows_its_pressures_as_written_not_in_absolute_pa() {
+    let (text, line, col) = mutate("p_tank_low = \"120 kPa\"", "p_tank_low = \"-120 kPa\"");
+    let e = error(&text);
+    // -120 kPa gauge is -18675 Pa absolute: the message must not show the converted number only.
+    assert_at(&e, line, col, "controller.p_tank_low", &["\"-120 kPa\"", "absolute"]);
+    let (text, line, col) = mutate("p_tank_low = \"120 kPa\"", "p_tank_low = \"1e300 kPa\"");
+    let e = error(&text);
+    assert_at(&e, line, col, "controller.p_tank_low", &["\"1e300 kPa\"", "1e7 Pa"]);
+    assert!(
+        e.to_string().len() < 400,
+        "no number printed with hundreds of digits: {e}"
+    );
+    // In range but not below p_tank_high: both as written.
+    let (text, line, col) = mutate("p_tank_low = \"120 kPa\"", "p_tank_low = \"130 kPa\"");
+    let e = error(&text);
+    assert_at(&e, line, col, "controller.p_tank_low", &["\"130 kPa\"", "\"125 kPa\""]);
+}
+
+#[test]
+fn an_engine_limit_is_pointed_at_the_simulation_key_that_raises_it() {
+    let (text, line, col) = mutate("sample_rate = \"1 kHz\"", "sample_rate = \"1e300 kHz\"");
+    let e = error(&text);
+    assert_at(
+        &e,
+        line,
+        col,
+        "simulation.sample_rate",
+        &["\"1e300 kHz\"", "limits.max_steps_per_s"],
+    );
+}
+
+#[test]
+fn absurd_magnitudes_are_refused_at_load_with_the_plausible_range() {
+    for (from, to, path, range) in [
+        (
+            "initial_pressure = \"125 kPa\"",
+            "initial_pressure = \"1e300 kPa\"",
+            "node[0].initial_pressure",
+            "1e7 Pa",
+        ),
+        ("r = \"7.35 mm\"", "r = \"1e300 mm\"", "actuator[0].r", "10 m"),
+        ("s = \"10 mm\"", "s = \"1e300 mm\"", "actuator[0].s", "10 m"),
+        (
+            "C = \"0.15 dm3/(s*bar)\"",
+            "C = \"1e300 dm3/(s*bar)\"",
+            "flow_law.valve.C",
+            "1e-5 m³/(s·Pa)",
+        ),
+        (
+            "free_flow = \"2.75 L/min\"",
+            "free_flow = \"1e300 L/min\"",
+            "pump.flow.free_flow",
+            "0.2 kg/s",
+        ),
+        ("volume = \"1 L\"", "volume = \"2 m3\"", "node[0].volume", "1 m³"),
+        (
+            "tau_on = \"0.2 s\"",
+            "tau_on = \"0.1 us\"",
+            "valve_type.solenoid.tau_on",
+            "≥ 1e-6 s",
+        ),
+    ] {
+        let (text, line, col) = mutate(from, to);
+        let e = error(&text);
+        let written = to.split_once(" = ").unwrap().1;
+        assert_eq!(e.kind, ErrorKind::Invalid, "{e}");
+        assert_at(&e, line, col, path, &[written, range, "must be"]);
+    }
+    // The rig's largest tank (10 L) is plausible.
+    let (text, _, _) = mutate("volume = \"1 L\"", "volume = \"10 L\"");
+    assert!(parse(&text, "db.toml").is_ok());
+}
+
+const FINGER: &str = include_str!("../systems/fabric_finger.toml");
+const SILICONE: &str = include_str!("../systems/silicone_actuator.toml");
+
+#[test]
+fn a_compliance_matrix_that_is_not_symmetric_positive_definite_is_refused() {
+    // A negative diagonal entry: the chamber would shrink as it fills.
+    let text = SILICONE.replacen("[\"0.05 mL/kPa\", \"0 mL/kPa\"]", "[\"-0.05 mL/kPa\", \"0 mL/kPa\"]", 1);
+    let e = parse(&text, "s.toml").unwrap_err();
+    assert_eq!(e.path.as_deref(), Some("actuator[0].compliance[0][0]"), "{e}");
+    assert!(
+        e.message.contains("\"-0.05 mL/kPa\"") && e.message.contains("positive definite"),
+        "{e}"
+    );
+    // One cross term changed: not symmetric; both entries are shown.
+    let text = SILICONE.replacen("[\"0 mL/kPa\", \"0.05 mL/kPa\"]", "[\"-1 mL/kPa\", \"0.05 mL/kPa\"]", 1);
+    let e = parse(&text, "s.toml").unwrap_err();
+    assert_eq!(e.path.as_deref(), Some("actuator[0].compliance[1][0]"), "{e}");
+    assert!(
+        e.message.contains("\"-1 mL/kPa\"") && e.message.contains("symmetric"),
+        "{e}"
+    );
+    // Equal cross terms larger than the chambers' own: symmetric but indefinite.
+    let text = SILICONE
+        .replacen(
+            "[\"0.05 mL/kPa\", \"0 mL/kPa\"]",
+            "[\"0.05 mL/kPa\", \"0.06 mL/kPa\"]",
+            1,
+        )
+        .replacen(
+            "[\"0 mL/kPa\", \"0.05 mL/kPa\"]",
+            "[\"0.06 mL/kPa\", \"0.05 mL/kPa\"]",
+            1,
+        );
+    let e = parse(&text, "s.toml").unwrap_err();
+    assert_eq!(e.path.as_deref(), Some("actuator[0].compliance[1][1]"), "{e}");
+    assert!(parse(FINGER, "f.toml").is_ok(), "the shipped matrices are SPD");
+}
+
+const QUADRUPED: &str = include_str!("../systems/quadruped.toml");
+
+#[test]
+fn a_layout_without_groups_says_that_groups_is_missing() {
+    let start = QUADRUPED.find("groups = [").unwrap();
+    let end = start + QUADRUPED[start..].find("\n]\n").unwrap() + 2;
+    let dropped = format!("{}{}", &QUADRUPED[..start], &QUADRUPED[end..]);
+    let e = parse(&dropped, "q.toml").unwrap_err();
+    assert!(e.message.contains("`groups` is not given"), "{e}");
+    assert!(
+        e.message.contains("`d3`") && e.message.contains("12 chambers"),
+        "names, not indices: {e}"
+    );
+    let emptied = format!("{}groups = []{}", &QUADRUPED[..start], &QUADRUPED[end..]);
+    let e = parse(&emptied, "q.toml").unwrap_err();
+    assert_eq!(e.path.as_deref(), Some("groups"), "{e}");
+    assert!(e.message.contains("`groups` is empty"), "{e}");
+}

@@ -33,13 +33,29 @@ fn actuator(ctx: &Ctx, a: &RawActuator, path: &str, node_names: &[&str], nodes: 
     let ctx_name = format!("model {model_name}");
     let bellows = |n: usize| -> R<Bundle> {
         let why = " (a bellows model needs r, s, L and k)";
-        let r = ctx.positive_si(ctx.req(&a.r, path, "r", why)?, Dimension::Length, &format!("{path}.r"))?;
-        let s = ctx.positive_si(ctx.req(&a.s, path, "s", why)?, Dimension::Length, &format!("{path}.s"))?;
-        let l = ctx.positive_si(ctx.req(&a.l, path, "L", why)?, Dimension::Length, &format!("{path}.L"))?;
-        let k = ctx.positive_si(
+        let r = ctx.plausible_si(
+            ctx.req(&a.r, path, "r", why)?,
+            Dimension::Length,
+            &format!("{path}.r"),
+            &plausible::LENGTH_M,
+        )?;
+        let s = ctx.plausible_si(
+            ctx.req(&a.s, path, "s", why)?,
+            Dimension::Length,
+            &format!("{path}.s"),
+            &plausible::LENGTH_M,
+        )?;
+        let l = ctx.plausible_si(
+            ctx.req(&a.l, path, "L", why)?,
+            Dimension::Length,
+            &format!("{path}.L"),
+            &plausible::LENGTH_M,
+        )?;
+        let k = ctx.plausible_si(
             ctx.req(&a.k, path, "k", why)?,
             Dimension::Stiffness,
             &format!("{path}.k"),
+            &plausible::STIFFNESS_N_PER_M,
         )?;
         for (f, v) in [
             ("v0", a.v0.is_some()),
@@ -98,7 +114,7 @@ fn actuator(ctx: &Ctx, a: &RawActuator, path: &str, node_names: &[&str], nodes: 
             let v0s = ctx.req(&a.v0, path, "v0", " (the chamber volumes at atmosphere)")?;
             let mut v0 = Vec::new();
             for (j, q) in v0s.get_ref().iter().enumerate() {
-                v0.push(ctx.positive_si(q, Dimension::Volume, &format!("{path}.v0[{j}]"))?);
+                v0.push(ctx.plausible_si(q, Dimension::Volume, &format!("{path}.v0[{j}]"), &plausible::VOLUME_M3)?);
             }
             let cm = ctx.req(
                 &a.compliance,
@@ -117,13 +133,35 @@ fn actuator(ctx: &Ctx, a: &RawActuator, path: &str, node_names: &[&str], nodes: 
             let mut c = Vec::new();
             for (r, row) in cm.get_ref().iter().enumerate() {
                 for (j, q) in row.iter().enumerate() {
-                    c.push(ctx.si(q, Dimension::Compliance, &format!("{path}.compliance[{r}][{j}]"))?);
+                    let cp = format!("{path}.compliance[{r}][{j}]");
+                    let x = ctx.si(q, Dimension::Compliance, &cp)?;
+                    // Cross terms may be negative; the size of any entry is bounded.
+                    ctx.in_range(q, &cp, x.abs(), &plausible::COMPLIANCE_M3_PER_PA, "m³/Pa, in size")?;
+                    c.push(x);
                 }
             }
-            VolumeModel::Linear(LinearCompliance {
+            let lin = LinearCompliance {
                 v0_m3: v0,
                 compliance_m3_per_pa: c,
-            })
+            };
+            if let Some(bad) = lin.not_spd() {
+                let (r, j) = match bad {
+                    NotSpd::Asymmetric { row, col } => (row, col),
+                    NotSpd::NotPositive { diagonal } => (diagonal, diagonal),
+                };
+                let q = &cm.get_ref()[r][j];
+                let mirror = &cm.get_ref()[j][r];
+                return Err(ctx.invalid(
+                    q,
+                    &format!("{path}.compliance[{r}][{j}]"),
+                    format!(
+                        "compliance[{r}][{j}] = {} (compliance[{j}][{r}] = {}): {bad}",
+                        text_of(q),
+                        text_of(mirror)
+                    ),
+                ));
+            }
+            VolumeModel::Linear(lin)
         }
         "tabulated" => {
             let p = ctx.req(&a.pressure, path, "pressure", " (the table's pressures)")?;

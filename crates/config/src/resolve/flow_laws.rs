@@ -73,10 +73,11 @@ fn flow_law(ctx: &Ctx, l: &RawFlowLaw, path: &str) -> R<FlowLaw> {
                     ));
                 }
             }
-            let c = ctx.positive_si(
+            let c = ctx.plausible_si(
                 ctx.req(&l.c, path, "C", " (the sonic conductance, e.g. \"0.15 dm3/(s*bar)\")")?,
                 Dimension::SonicConductance,
                 &format!("{path}.C"),
+                &plausible::SONIC_CONDUCTANCE_M3_PER_S_PA,
             )?;
             let b = ctx.req(&l.b, path, "b", " (the critical pressure ratio)")?;
             if !(0.0..1.0).contains(b.get_ref()) {

@@ -9,8 +9,9 @@ use airloop_control::{
 };
 use airloop_engine::sim::{IntegratorKind, Mode, Options};
 use airloop_model::flow::{Iso6358, QUARTIC_TERMS, Quartic, TabulatedPsi};
+use airloop_model::plausible::{self, Plausible};
 use airloop_model::pump::InvalidValue;
-use airloop_model::volume::{Bundle, DoubleBellows, LinearCompliance, Tabulated};
+use airloop_model::volume::{Bundle, DoubleBellows, LinearCompliance, NotSpd, Tabulated};
 use airloop_model::{
     Actuator, Air, Curve, FlowLaw, InletModel, Network, Node, NodeKind, Passage, Port, Pump, Reverse, Valve,
     ValveTiming, VolumeModel,
@@ -87,9 +88,36 @@ impl Ctx<'_> {
         self.reading(v, dim, path).map(|r| r.si)
     }
 
+    /// An absolute pressure, Pa, inside [`plausible::PRESSURE_ABS_PA`]: a gauge pressure
+    /// below −p_atm is refused here, with the value as written.
     fn p_abs(&self, v: &S<Q>, path: &str) -> R<f64> {
         let r = self.reading(v, Dimension::Pressure, path)?;
-        Ok(if r.absolute { r.si } else { self.air.p_atm_pa + r.si })
+        let p = if r.absolute { r.si } else { self.air.p_atm_pa + r.si };
+        self.in_range(v, path, p, &plausible::PRESSURE_ABS_PA, "Pa absolute")
+    }
+
+    /// A quantity of `dim` inside its plausibility range (docs: SCHEMA.md).
+    fn plausible_si(&self, v: &S<Q>, dim: Dimension, path: &str, range: &Plausible) -> R<f64> {
+        let x = self.si(v, dim, path)?;
+        self.in_range(v, path, x, range, range.unit)
+    }
+
+    /// `x` (read from `v`, in `unit`) checked against `range`; the error shows the value as
+    /// written, its SI value and the range.
+    fn in_range(&self, v: &S<Q>, path: &str, x: f64, range: &Plausible, unit: &str) -> R<f64> {
+        range.check(path, x).map_err(|e| {
+            let key = path.rsplit('.').next().unwrap_or(path);
+            self.invalid(
+                v,
+                path,
+                format!(
+                    "{key} = {} ({} {unit}) is not allowed; it must be {}",
+                    text_of(v),
+                    Num(x),
+                    e.allowed
+                ),
+            )
+        })
     }
 
     fn p_gauge(&self, v: &S<Q>, path: &str) -> R<f64> {
@@ -341,12 +369,29 @@ fn template_error(
         E::MissingLink { .. } => Some(At::path("link")),
         _ => None,
     };
+    // Without `groups` the templates run each chamber as its own group: a layout that needs
+    // groups fails for that reason, which the message must say.
+    let no_groups = groups.is_empty() && system.layout.chambers.len() > 1;
+    let at = if no_groups && raw.groups.is_some() {
+        Some(At::path("groups"))
+    } else {
+        at
+    };
+    let because = if no_groups {
+        format!(
+            " (`groups` is {}, so each of the {} chambers is its own group, in file order)",
+            if raw.groups.is_some() { "empty" } else { "not given" },
+            system.layout.chambers.len()
+        )
+    } else {
+        String::new()
+    };
     let at = at.unwrap_or_else(|| At::path(format!("controller (mechanism {m})")));
     ctx.err(
         ErrorKind::Controller,
         at,
         format!(
-            "mechanism {m} cannot run on this layout: {}",
+            "mechanism {m} cannot run on this layout: {}{because}",
             crate::names::control_message(e, system)
         ),
     )

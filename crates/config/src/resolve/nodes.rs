@@ -24,7 +24,12 @@ pub(super) fn nodes(ctx: &Ctx, raw: &RawSystem) -> R<Vec<Node>> {
                     &format!(" (a {} needs its volume)", n.kind.get_ref()),
                 )?;
                 NodeKind::Rigid {
-                    volume_m3: ctx.positive_si(v, Dimension::Volume, &format!("{path}.volume"))?,
+                    volume_m3: ctx.plausible_si(
+                        v,
+                        Dimension::Volume,
+                        &format!("{path}.volume"),
+                        &plausible::VOLUME_M3,
+                    )?,
                 }
             }
             "chamber" => {
@@ -48,17 +53,7 @@ pub(super) fn nodes(ctx: &Ctx, raw: &RawSystem) -> R<Vec<Node>> {
             }
         };
         let p0 = match &n.initial_pressure {
-            Some(p) => {
-                let p0 = ctx.p_abs(p, &format!("{path}.initial_pressure"))?;
-                if !(p0 > 0.0) {
-                    return Err(ctx.invalid(
-                        p,
-                        &format!("{path}.initial_pressure"),
-                        format!("{} is {} Pa absolute; it must be > 0", text_of(p), Num(p0)),
-                    ));
-                }
-                p0
-            }
+            Some(p) => ctx.p_abs(p, &format!("{path}.initial_pressure"))?,
             None => ctx.air.p_atm_pa,
         };
         nodes.push(Node {

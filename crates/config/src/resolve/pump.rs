@@ -120,7 +120,7 @@ fn curve(ctx: &Ctx, c: &RawCurve, path: &str, of: CurveOf) -> R<Curve> {
         ("linear", CurveOf::Flow) => {
             ctx.forbid(&c.at_zero, path, "at_zero", &context)?;
             ctx.forbid(&c.slope, path, "slope", &context)?;
-            let free = ctx.positive_si(
+            let free = ctx.plausible_si(
                 ctx.req(
                     &c.free_flow,
                     path,
@@ -129,6 +129,7 @@ fn curve(ctx: &Ctx, c: &RawCurve, path: &str, of: CurveOf) -> R<Curve> {
                 )?,
                 Dimension::Flow,
                 &format!("{path}.free_flow"),
+                &plausible::PUMP_FLOW_KG_S,
             )?;
             let z = ctx.req(
                 &c.zero_at,
@@ -152,7 +153,7 @@ fn curve(ctx: &Ctx, c: &RawCurve, path: &str, of: CurveOf) -> R<Curve> {
         ("linear", CurveOf::Power) => {
             ctx.forbid(&c.free_flow, path, "free_flow", &context)?;
             ctx.forbid(&c.zero_at, path, "zero_at", &context)?;
-            let p0 = ctx.si(
+            let p0 = ctx.plausible_si(
                 ctx.req(
                     &c.at_zero,
                     path,
@@ -161,6 +162,7 @@ fn curve(ctx: &Ctx, c: &RawCurve, path: &str, of: CurveOf) -> R<Curve> {
                 )?,
                 Dimension::Power,
                 &format!("{path}.at_zero"),
+                &plausible::POWER_W,
             )?;
             let slope = match &c.slope {
                 Some(s) => ctx.si(s, Dimension::PowerSlope, &format!("{path}.slope"))?,

@@ -21,15 +21,17 @@ fn valve_type(ctx: &Ctx, v: &RawValveType, path: &str) -> R<(ValveTiming, f64)> 
     } else {
         let why = " (or set `ideal = true` for an instant valve)";
         ValveTiming::Linear {
-            tau_on_s: ctx.positive_si(
+            tau_on_s: ctx.plausible_si(
                 ctx.req(&v.tau_on, path, "tau_on", why)?,
                 Dimension::Time,
                 &format!("{path}.tau_on"),
+                &plausible::TIME_CONSTANT_S,
             )?,
-            tau_off_s: ctx.positive_si(
+            tau_off_s: ctx.plausible_si(
                 ctx.req(&v.tau_off, path, "tau_off", why)?,
                 Dimension::Time,
                 &format!("{path}.tau_off"),
+                &plausible::TIME_CONSTANT_S,
             )?,
         }
     };
@@ -39,9 +41,6 @@ fn valve_type(ctx: &Ctx, v: &RawValveType, path: &str) -> R<(ValveTiming, f64)> 
         "power",
         " (the electric power of an energized valve, e.g. \"2 W\")",
     )?;
-    let power = ctx.si(p, Dimension::Power, &format!("{path}.power"))?;
-    if !(power >= 0.0) {
-        return Err(ctx.invalid(p, &format!("{path}.power"), format!("{} must be ≥ 0", text_of(p))));
-    }
+    let power = ctx.plausible_si(p, Dimension::Power, &format!("{path}.power"), &plausible::POWER_W)?;
     Ok((timing, power))
 }
