@@ -8,7 +8,8 @@
 //! caught and reported as that case's failure instead of taking the suite down; panics are
 //! caught in the child per case. All failures are collected and reported in one assertion.
 //!
-//! `cargo test --release -p airloop-lab --test mutation -- --ignored --nocapture`
+//! `cargo test --release -p airloop-lab --test mutation -- --nocapture` (about 10 s in release;
+//! `AIRLOOP_MUTATION_LOG=FILE` lists every case and its outcome)
 
 use std::collections::BTreeMap;
 use std::io::{BufRead, BufReader, Read};
@@ -1022,8 +1023,6 @@ fn run_batch(start: usize, end: usize, results: &Mutex<BTreeMap<usize, Result<St
 }
 
 #[test]
-#[ignore = "failures remain (listed in the merge report of branch `mutation`): config validation, \
-            engine step budgets and log readers are being fixed; un-ignore when they are"]
 fn every_mutant_ends_in_a_clear_error_or_a_physical_run() {
     let t0 = Instant::now();
     let all = cases();
