@@ -338,3 +338,23 @@ fn a_layout_without_groups_says_that_groups_is_missing() {
     assert_eq!(e.path.as_deref(), Some("groups"), "{e}");
     assert!(e.message.contains("`groups` is empty"), "{e}");
 }
+
+const EEAR: &str = include_str!("../systems/double_bellows_eear.toml");
+
+#[test]
+fn a_missing_buffer_outlet_names_the_chamber_entry_and_its_sensor() {
+    let line = EEAR
+        .lines()
+        .find(|l| l.trim_start().starts_with("buffer_outlet"))
+        .unwrap();
+    let text = EEAR.replacen(&format!("{line}\n"), "", 1);
+    let e = parse(&text, "e.toml").unwrap_err();
+    assert_eq!(e.path.as_deref(), Some("chamber[0].buffer_outlet"), "{e}");
+    assert!(e.line.is_some() && e.column.is_some(), "{e}");
+    assert!(
+        e.message.contains("`c1`") && !e.message.contains("chamber 0"),
+        "by name: {e}"
+    );
+    // Groups play no part in this error, so the message does not bring them up.
+    assert!(!e.message.contains("groups"), "{e}");
+}

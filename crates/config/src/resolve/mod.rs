@@ -371,7 +371,11 @@ fn template_error(
     };
     // Without `groups` the templates run each chamber as its own group: a layout that needs
     // groups fails for that reason, which the message must say.
-    let no_groups = groups.is_empty() && system.layout.chambers.len() > 1;
+    let grouping = matches!(
+        e,
+        E::MissingLink { .. } | E::TooFewGroups { .. } | E::GroupSizeMismatch { .. }
+    );
+    let no_groups = grouping && groups.is_empty() && system.layout.chambers.len() > 1;
     let at = if no_groups && raw.groups.is_some() {
         Some(At::path("groups"))
     } else {
