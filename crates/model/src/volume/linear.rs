@@ -52,9 +52,9 @@ impl LinearCompliance {
         if let Some(c) = self.compliance_m3_per_pa.iter().find(|c| !c.is_finite()) {
             return Err(format!("compliance entry {c} must be finite"));
         }
-        if let Some(bad) = self.not_spd() {
-            return Err(bad.to_string());
-        }
+        // Not `not_spd()`: a hand-built network may hold any finite matrix, and the run then
+        // stops with the singular-matrix error naming the actuator and chamber (engine tests
+        // rely on it); the system-file loader refuses a matrix that is not SPD.
         Ok(())
     }
 
@@ -164,6 +164,5 @@ mod spd_tests {
             m([5e-11, 6e-11, 6e-11, 5e-11]).not_spd(),
             Some(NotSpd::NotPositive { diagonal: 1 })
         );
-        assert!(m([5e-11, 6e-11, 6e-11, 5e-11]).validate().is_err());
     }
 }
