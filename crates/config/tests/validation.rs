@@ -276,7 +276,10 @@ fn absurd_magnitudes_are_refused_at_load_with_the_plausible_range() {
         let written = to.split_once(" = ").unwrap().1;
         assert_eq!(e.kind, ErrorKind::Invalid, "{e}");
         assert_at(&e, line, col, path, &[written, range, "must be"]);
+        assert!(e.message.len() < 250, "no long numbers: {e}");
     }
+    let (text, _, _) = mutate("free_flow = \"2.75 L/min\"", "free_flow = \"1e300 L/min\"");
+    assert!(error(&text).message.contains("(2.007e295 kg/s)"), "{}", error(&text));
     // The rig's largest tank (10 L) is plausible.
     let (text, _, _) = mutate("volume = \"1 L\"", "volume = \"10 L\"");
     assert!(parse(&text, "db.toml").is_ok());

@@ -113,7 +113,7 @@ impl Ctx<'_> {
                 format!(
                     "{key} = {} ({} {unit}) is not allowed; it must be {}",
                     text_of(v),
-                    Num(x),
+                    Num(four_digits(x)),
                     e.allowed
                 ),
             )
@@ -183,6 +183,12 @@ impl Ctx<'_> {
             .map(|(i, q)| self.p_gauge(q, &format!("{path}[{i}]")))
             .collect()
     }
+}
+
+/// `x` to four significant digits: the SI value beside the one written is a guide, and a
+/// converted `"1e300 L/min"` would show seventeen (2.0068638606243592e295 kg/s).
+fn four_digits(x: f64) -> f64 {
+    format!("{x:.3e}").parse().unwrap_or(x)
 }
 
 fn text_of(v: &S<Q>) -> String {
