@@ -23,13 +23,13 @@ use pyo3::prelude::*;
 use pyo3::types::{PyByteArray, PyDict};
 
 pyo3::create_exception!(
-    _core,
+    airloop,
     ConfigError,
     PyValueError,
     "Bad input: a system file, a parameter or a run argument. `.path` names the field (or None), `.message` says what is wrong and what is allowed, `.file`, `.line`, `.column` locate it in a file when known."
 );
 pyo3::create_exception!(
-    _core,
+    airloop,
     SimulationError,
     PyRuntimeError,
     "A simulation that could not be carried out (the integrator failed, a step budget ran out)."
@@ -472,6 +472,21 @@ impl PySystem {
     #[getter]
     fn p_atm_pa(&self) -> f64 {
         self.sys.network.air.p_atm_pa
+    }
+    /// The pump's tank hysteresis (on below, off above), absolute Pa, or None without one.
+    #[getter]
+    fn pump_hysteresis_abs_pa(&self) -> Option<(f64, f64)> {
+        self.sys
+            .controller
+            .pump
+            .as_ref()
+            .map(|p| (p.p_tank_low_pa(), p.p_tank_high_pa()))
+    }
+    /// The controller's thresholds, absolute Pa: (p_high, p_low, Δp).
+    #[getter]
+    fn thresholds_abs_pa(&self) -> (f64, f64, f64) {
+        let t = &self.sys.controller.thresholds;
+        (t.p_high_pa, t.p_low_pa, t.dp_recirc_pa)
     }
     #[getter]
     fn duration_s(&self) -> f64 {
@@ -1113,6 +1128,14 @@ impl PyCosim {
     }
 }
 
+/// A gauge pressure, Pa, from text (`"75 kPa"`, `"176 kPa abs"` against `p_atm_pa`), read
+/// as a system file reads it.
+#[pyfunction]
+#[pyo3(signature = (text, p_atm_pa = 101_325.0))]
+fn gauge_pa(py: Python<'_>, text: &str, p_atm_pa: f64) -> PyResult<f64> {
+    units::pressure_gauge(text.trim(), p_atm_pa).map_err(|e| config_error(py, None, &e.to_string(), e.to_string()))
+}
+
 /// The names of the embedded systems, the default first.
 #[pyfunction]
 fn embedded() -> Vec<&'static str> {
@@ -1127,6 +1150,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRun>()?;
     m.add_class::<PyCosim>()?;
     m.add_function(wrap_pyfunction!(embedded, m)?)?;
+    m.add_function(wrap_pyfunction!(gauge_pa, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }
