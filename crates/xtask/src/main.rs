@@ -1,5 +1,6 @@
 //! `cargo xtask test [--python-only]`: the workspace's Rust tests, then the FMU tested under a
-//! real FMI importer, FMPy (issue 9: crates/fmu/tests/python).
+//! real FMI importer, FMPy (issue 9: crates/fmu/tests/python), then the Python package
+//! (issue 10: crates/py/tests, in its own venv `target/py-venv`).
 //!
 //! FMPy and pytest go into a virtual environment under `target/fmpy-venv` (pip, from PyPI).
 //! When they cannot be installed (no Python, no network) the FMPy suite is skipped with one
@@ -100,6 +101,106 @@ fn fmpy_suite() -> Result<(), String> {
     )
 }
 
+/// What the Python package's suite installs from PyPI besides the package itself: the build
+/// backend (the package is built with `--no-build-isolation` against this one) and what the
+/// tests and the example import.
+const PACKAGE_SUITE_DEPS: &[&str] = &[
+    "maturin>=1.7,<2",
+    "numpy",
+    "pandas",
+    "pytest",
+    "gymnasium",
+    "matplotlib",
+];
+
+/// The Python package (issue 10: crates/py): `pip install ./crates/py` into a venv under
+/// `target/py-venv`, then its pytest suite against the installed package. Skipped with one
+/// line when pip cannot install (no Python, no network), unless `CI=true`.
+fn package_suite() -> Result<(), String> {
+    run(
+        "cargo build --release -p airloop",
+        cargo().args(["build", "--release", "-p", "airloop"]),
+    )?;
+    let target = root().join("target");
+    let venv = target.join("py-venv");
+    let skip_or_fail = |why: String| {
+        if std::env::var("CI").as_deref() == Ok("true") {
+            Err(format!("the Python package tests cannot run under CI: {why}"))
+        } else {
+            println!("skipping the Python package tests: {why}");
+            Ok(())
+        }
+    };
+    let py = match venv_python(&venv) {
+        Ok(py) => py,
+        Err(why) => return skip_or_fail(why),
+    };
+    let have = Command::new(&py)
+        .args(["-c", "import maturin, numpy, pandas, pytest, gymnasium, matplotlib"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !have && let Err(why) = pip(&py, PACKAGE_SUITE_DEPS) {
+        return skip_or_fail(why);
+    }
+    let started = std::time::Instant::now();
+    pip(&py, &["--no-build-isolation", "./crates/py"]).map_err(|e| format!("building the package: {e}"))?;
+    println!(
+        "built and installed ./crates/py in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+    run(
+        "the Python package tests",
+        Command::new(py)
+            .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "crates/py/tests"])
+            .current_dir(root())
+            .env("AIRLOOP_BIN", target.join("release").join("airloop"))
+            .env("AIRLOOP_EXAMPLE_OUT", target.join("py-example")),
+    )
+}
+
+/// The Python of the venv at `venv`, creating the venv when there is none.
+fn venv_python(venv: &Path) -> Result<PathBuf, String> {
+    let py = venv.join(if cfg!(windows) {
+        "Scripts/python.exe"
+    } else {
+        "bin/python"
+    });
+    if !py.is_file() {
+        let base = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
+        let ok = Command::new(&base)
+            .args(["-m", "venv"])
+            .arg(venv)
+            .status()
+            .map_err(|e| format!("{base} not found ({e})"))?;
+        if !ok.success() {
+            return Err(format!("`{base} -m venv` failed"));
+        }
+    }
+    Ok(py)
+}
+
+/// `pip install --quiet ARGS` in the venv of `py`; the last line of pip's error on failure.
+/// The venv's scripts come first on PATH: maturin's build hooks run the `maturin` command.
+fn pip(py: &Path, args: &[&str]) -> Result<(), String> {
+    let bin = py.parent().map(Path::to_path_buf).unwrap_or_default();
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    let path = std::env::join_paths(std::iter::once(bin).chain(std::env::split_paths(&path)))
+        .map_err(|e| format!("PATH: {e}"))?;
+    let out = Command::new(py)
+        .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"])
+        .args(args)
+        .env("PATH", path)
+        .current_dir(root())
+        .output()
+        .map_err(|e| format!("pip: cannot start: {e}"))?;
+    if out.status.success() {
+        return Ok(());
+    }
+    let err = String::from_utf8_lossy(&out.stderr);
+    let last = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+    Err(format!("pip install {} failed ({})", args.join(" "), last.trim()))
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
@@ -107,8 +208,9 @@ fn main() -> ExitCode {
             "cargo test --workspace --release",
             cargo().args(["test", "--workspace", "--release"]),
         )
-        .and_then(|()| fmpy_suite()),
-        ["test", "--python-only"] => fmpy_suite(),
+        .and_then(|()| fmpy_suite())
+        .and_then(|()| package_suite()),
+        ["test", "--python-only"] => fmpy_suite().and_then(|()| package_suite()),
         _ => Err("usage: cargo xtask test [--python-only]".into()),
     };
     match result {
