@@ -12,6 +12,7 @@
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use airloop_config::units::{self, Dimension};
 use airloop_config::{Program, System};
@@ -608,14 +609,24 @@ impl PySystem {
             check_thresholds(py, &self.sys, e, e.mechanism)?;
         }
         let sys = self.sys.clone();
-        let rows = py.detach(move || {
+        let cancel = Arc::new(AtomicBool::new(false));
+        let stop = cancel.clone();
+        // The grid runs on its own thread so that this one can watch for Ctrl-C (Python's
+        // signal handlers run only here, with the lock): on an interrupt the runs not yet
+        // started are skipped and the KeyboardInterrupt is raised once the started ones end.
+        let worker = std::thread::spawn(move || {
             no_panic(|| -> Result<Vec<ResultRow>, String> {
                 use rayon::prelude::*;
                 let go = || {
                     exps.par_iter()
-                        .map(|e| match airloop_lab::run(&sys, e) {
-                            Ok(r) => r.row,
-                            Err(err) => failed_row(e, err.to_string()),
+                        .map(|e| {
+                            if stop.load(Ordering::Relaxed) {
+                                return failed_row(e, "interrupted".into());
+                            }
+                            match airloop_lab::run(&sys, e) {
+                                Ok(r) => r.row,
+                                Err(err) => failed_row(e, err.to_string()),
+                            }
                         })
                         .collect::<Vec<_>>()
                 };
@@ -628,7 +639,18 @@ impl PySystem {
                     None => Ok(go()),
                 }
             })
-        })?;
+        });
+        while !worker.is_finished() {
+            py.detach(|| std::thread::sleep(std::time::Duration::from_millis(20)));
+            if let Err(interrupt) = py.check_signals() {
+                cancel.store(true, Ordering::Relaxed);
+                py.detach(|| worker.join()).ok();
+                return Err(interrupt);
+            }
+        }
+        let rows = worker
+            .join()
+            .map_err(|_| PyRuntimeError::new_err("internal error in airloop: the sweep thread died"))??;
         let rows = rows.map_err(PyRuntimeError::new_err)?;
         serde_json::to_string(&rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))
     }

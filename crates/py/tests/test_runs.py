@@ -115,3 +115,37 @@ def test_the_interpreter_lock_is_released_while_simulating(bellows):
     th.join()
     # With the lock held for the whole run, this loop could not have turned during it.
     assert ticks > 100
+
+
+def test_tables_go_to_arrow_through_the_pycapsule_stream(bellows):
+    pa = pytest.importorskip("pyarrow")
+    t = bellows.sweep(p_high=["60 kPa", "75 kPa"], duration="25 s")
+    # pyarrow reads any object with __arrow_c_stream__ (the Arrow PyCapsule interface).
+    got = pa.table(t)
+    assert got.num_rows == len(t) == 4
+    assert got.column("frequency_hz").to_pylist() == list(t["frequency_hz"])
+    assert got.column("mechanism").to_pylist() == ["dido", "dido", "iear", "iear"]
+    # A trace too, column for column.
+    tr = bellows.run("dido", duration="5 s", trace=True).trace
+    at = pa.table(tr)
+    assert at.num_rows == len(tr) and at.column("p_c1_kpa").to_pylist() == list(tr.p_gauge_kpa[:, 1])
+
+
+def test_to_polars_where_installed(bellows):
+    pl = pytest.importorskip("polars")
+    df = bellows.sweep(p_high=["60 kPa"], duration="25 s").to_polars()
+    assert df.shape == (2, len(airloop.ROW_FIELDS))
+
+
+def test_ctrl_c_interrupts_a_long_sweep(bellows):
+    import _thread
+
+    # ~200 runs of 60 s: tens of seconds on two cores. A simulated Ctrl-C after 0.5 s must
+    # end it within the runs already started.
+    timer = threading.Timer(0.5, _thread.interrupt_main)
+    timer.start()
+    t0 = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        bellows.sweep(p_high=[f"{50 + i * 0.25} kPa" for i in range(200)], mechanisms=["dido"])
+    assert time.monotonic() - t0 < 5.0
+    timer.cancel()

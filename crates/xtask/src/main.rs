@@ -136,7 +136,10 @@ fn package_suite() -> Result<(), String> {
         Err(why) => return skip_or_fail(why),
     };
     let have = Command::new(&py)
-        .args(["-c", "import maturin, numpy, pandas, pytest, gymnasium, matplotlib"])
+        .args([
+            "-c",
+            "import maturin, numpy, pandas, pyarrow, pytest, gymnasium, matplotlib",
+        ])
         .output()
         .is_ok_and(|o| o.status.success());
     if !have && let Err(why) = pip(&py, PACKAGE_SUITE_DEPS) {
