@@ -574,36 +574,7 @@ impl PySystem {
         jobs: Option<usize>,
         max_runs: usize,
     ) -> PyResult<String> {
-        let atm = self.sys.network.air.p_atm_pa;
-        let wp = WorkingPoint::read(py, &self.sys, None, p_low, None, duration, events)?;
-        let ms: Vec<Mechanism> = match mechanisms {
-            Some(ms) => ms
-                .iter()
-                .map(|m| mechanism_of(py, &self.sys, m))
-                .collect::<PyResult<_>>()?,
-            None => self.sys.mechanisms(),
-        };
-        let base = wp.experiment(py, &self.sys, Some(ms.first().map_or("dido", |m| m.as_str())))?;
-        let axis = |name: &str, vs: Option<Vec<Bound<'_, PyAny>>>, d: Dimension, default: f64| -> PyResult<Vec<f64>> {
-            match vs {
-                None => Ok(vec![default]),
-                Some(vs) => vs
-                    .iter()
-                    .enumerate()
-                    .map(|(i, v)| Ok(quantity(py, &format!("{name}[{i}]"), Some(v), d, atm)?.unwrap_or(default)))
-                    .collect(),
-            }
-        };
-        let grid = SweepGrid {
-            mechanisms: ms,
-            p_high_pa: axis("p_high", p_high, Dimension::Pressure, base.p_high_pa)?,
-            dp_pa: axis("dp", dp, Dimension::PressureDifference, base.dp_pa)?,
-        };
-        let runs = grid.runs().unwrap_or(usize::MAX);
-        if runs > max_runs {
-            let msg = format!("the grid has {runs} runs, more than max_runs = {max_runs} (raise max_runs to run it)");
-            return Err(config_error(py, Some("max_runs"), &msg, msg.clone()));
-        }
+        let (grid, base) = self.sweep_grid(py, p_high, dp, mechanisms, p_low, duration, events, max_runs)?;
         let exps = grid.experiments(&base);
         for e in &exps {
             check_thresholds(py, &self.sys, e, e.mechanism)?;
@@ -653,6 +624,76 @@ impl PySystem {
             .map_err(|_| PyRuntimeError::new_err("internal error in airloop: the sweep thread died"))??;
         let rows = rows.map_err(PyRuntimeError::new_err)?;
         serde_json::to_string(&rows).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+
+    /// The working points of a sweep's grid, in its order: `(mechanism, p_high_pa, dp_pa)`
+    /// (gauge Pa), for spreading the runs over other machines (`sweep(client=...)`).
+    #[pyo3(signature = (p_high=None, dp=None, mechanisms=None, max_runs=10_000))]
+    fn grid(
+        &self,
+        py: Python<'_>,
+        p_high: Option<Vec<Bound<'_, PyAny>>>,
+        dp: Option<Vec<Bound<'_, PyAny>>>,
+        mechanisms: Option<Vec<String>>,
+        max_runs: usize,
+    ) -> PyResult<Vec<(String, f64, f64)>> {
+        let (grid, base) = self.sweep_grid(py, p_high, dp, mechanisms, None, None, false, max_runs)?;
+        let exps = grid.experiments(&base);
+        for e in &exps {
+            check_thresholds(py, &self.sys, e, e.mechanism)?;
+        }
+        Ok(exps
+            .iter()
+            .map(|e| (e.mechanism.as_str().to_string(), e.p_high_pa, e.dp_pa))
+            .collect())
+    }
+}
+
+impl PySystem {
+    /// The grid of a sweep and its base experiment, bounded by `max_runs` before it is built.
+    #[allow(clippy::too_many_arguments)]
+    fn sweep_grid(
+        &self,
+        py: Python<'_>,
+        p_high: Option<Vec<Bound<'_, PyAny>>>,
+        dp: Option<Vec<Bound<'_, PyAny>>>,
+        mechanisms: Option<Vec<String>>,
+        p_low: Option<&Bound<'_, PyAny>>,
+        duration: Option<&Bound<'_, PyAny>>,
+        events: bool,
+        max_runs: usize,
+    ) -> PyResult<(SweepGrid, Experiment)> {
+        let atm = self.sys.network.air.p_atm_pa;
+        let wp = WorkingPoint::read(py, &self.sys, None, p_low, None, duration, events)?;
+        let ms: Vec<Mechanism> = match mechanisms {
+            Some(ms) => ms
+                .iter()
+                .map(|m| mechanism_of(py, &self.sys, m))
+                .collect::<PyResult<_>>()?,
+            None => self.sys.mechanisms(),
+        };
+        let base = wp.experiment(py, &self.sys, Some(ms.first().map_or("dido", |m| m.as_str())))?;
+        let axis = |name: &str, vs: Option<Vec<Bound<'_, PyAny>>>, d: Dimension, default: f64| -> PyResult<Vec<f64>> {
+            match vs {
+                None => Ok(vec![default]),
+                Some(vs) => vs
+                    .iter()
+                    .enumerate()
+                    .map(|(i, v)| Ok(quantity(py, &format!("{name}[{i}]"), Some(v), d, atm)?.unwrap_or(default)))
+                    .collect(),
+            }
+        };
+        let grid = SweepGrid {
+            mechanisms: ms,
+            p_high_pa: axis("p_high", p_high, Dimension::Pressure, base.p_high_pa)?,
+            dp_pa: axis("dp", dp, Dimension::PressureDifference, base.dp_pa)?,
+        };
+        let runs = grid.runs().unwrap_or(usize::MAX);
+        if runs > max_runs {
+            let msg = format!("the grid has {runs} runs, more than max_runs = {max_runs} (raise max_runs to run it)");
+            return Err(config_error(py, Some("max_runs"), &msg, msg.clone()));
+        }
+        Ok((grid, base))
     }
 }
 

@@ -111,6 +111,7 @@ const PACKAGE_SUITE_DEPS: &[&str] = &[
     "pytest",
     "gymnasium",
     "matplotlib",
+    "dask[distributed]",
 ];
 
 /// The Python package (issue 10: crates/py): `pip install ./crates/py` into a venv under
@@ -138,7 +139,7 @@ fn package_suite() -> Result<(), String> {
     let have = Command::new(&py)
         .args([
             "-c",
-            "import maturin, numpy, pandas, pyarrow, pytest, gymnasium, matplotlib",
+            "import maturin, numpy, pandas, pyarrow, pytest, gymnasium, matplotlib, distributed",
         ])
         .output()
         .is_ok_and(|o| o.status.success());

@@ -489,11 +489,30 @@ class System:
         events: bool = False,
         jobs: Optional[int] = None,
         max_runs: int = 10_000,
+        client: Any = None,
     ) -> Table:
         """Every mechanism × p_high × Δp (Δp only for recirculating mechanisms), in parallel in
         Rust (``jobs`` threads, default all cores); one row per run in the grid's order, as
-        ``airloop sweep``. A run that failed has NaN indicators and its error in ``note``."""
+        ``airloop sweep``. A run that failed has NaN indicators and its error in ``note``.
+        Ctrl-C stops it (the runs under way finish first).
+
+        ``client``: a ``dask.distributed.Client``: the runs are spread over its workers (one
+        task per run, the system pickled as its TOML); the table equals the local one."""
         ms = None if mechanisms is None else [str(m) for m in mechanisms]
+        if client is not None:
+            points = self._s.grid(
+                None if p_high is None else list(p_high), None if dp is None else list(dp), ms, max_runs
+            )
+            futures = client.map(
+                _run_point,
+                [self] * len(points),
+                points,
+                p_low=p_low,
+                duration=duration,
+                events=events,
+                pure=False,
+            )
+            return Table.from_rows([json.loads(r) for r in client.gather(futures)])
         rows = json.loads(
             self._s.sweep(
                 None if p_high is None else list(p_high),
@@ -553,6 +572,13 @@ class Cosim:
 
     def pressures_gauge_kpa(self) -> np.ndarray:
         return (np.asarray(self._c.pressures()) - self.p_atm_pa) / 1e3
+
+
+def _run_point(system: "System", point, p_low=None, duration=None, events=False) -> str:
+    """One run of a sweep's grid, on a worker: the row as the contract's JSON text."""
+    mechanism, p_high_pa, dp_pa = point
+    r = system._s.run(mechanism, p_high_pa, p_low, dp_pa, duration, events, False)
+    return r.row_json()
 
 
 # -- module-level shortcuts ------------------------------------------------------------------
