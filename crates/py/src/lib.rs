@@ -21,7 +21,7 @@ use airloop_engine::{Cosim, CosimError, External, MassAccount, Mode, Options, Tr
 use airloop_lab::{Experiment, ResultRow, RunResult, SweepGrid};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyByteArray, PyDict};
+use pyo3::types::{PyByteArray, PyBytes, PyDict};
 
 pyo3::create_exception!(
     airloop,
@@ -1199,6 +1199,136 @@ fn gauge_pa(py: Python<'_>, text: &str, p_atm_pa: f64) -> PyResult<f64> {
     units::pressure_gauge(text.trim(), p_atm_pa).map_err(|e| config_error(py, None, &e.to_string(), e.to_string()))
 }
 
+// ---------------------------------------------------------------------------------------------
+// Measured logs
+
+/// The CLI's default valve power when none is given and the log has no power column, W
+/// (cli `analyze`).
+const DEFAULT_VALVE_POWER_W: f64 = 2.0;
+/// The paper's indicator window, s.
+const BASE_WINDOW_S: f64 = 20.0;
+
+/// The indicators of a measured log, as `airloop analyze --json` computes them (the CLI's
+/// choices of window, valve power and pump power, cli/src/cmd/analyze.rs).
+fn analyze_log(
+    py: Python<'_>,
+    log: airloop_analysis::MeasuredLog,
+    valve_power_w: Option<f64>,
+    pump_power_w: Option<f64>,
+    window_s: Option<f64>,
+) -> PyResult<String> {
+    use airloop_analysis::{
+        CycleSource, IndicatorConfig, PumpPower, SteadyConfig, ValvePower, analyze, default_window_s,
+    };
+    let bad = |py: Python<'_>, path: &str, m: String| config_error(py, Some(path), &m, format!("log: {m}"));
+    let record = &log.record;
+    let window_s = match window_s {
+        Some(w) if w > 0.0 && w.is_finite() => w,
+        Some(w) => return Err(bad(py, "window", format!("window {w} s must be positive"))),
+        None => {
+            let starts = record
+                .cycle_starts(&CycleSource::Auto)
+                .map_err(|e| bad(py, "log", e.to_string()))?;
+            let t = record.t_s();
+            default_window_s(BASE_WINDOW_S, t[t.len() - 1] - t[0], &starts)
+        }
+    };
+    let config = IndicatorConfig {
+        steady: SteadyConfig {
+            window_s,
+            ..SteadyConfig::default()
+        },
+        valve_power: if valve_power_w.is_some() {
+            ValvePower::PerValve
+        } else {
+            ValvePower::Auto
+        },
+        ..IndicatorConfig::new(valve_power_w.unwrap_or(DEFAULT_VALVE_POWER_W))
+    };
+    let constant = pump_power_w.unwrap_or(0.0);
+    let curve = move |_p: f64| constant;
+    let pump = if record.pump_power_w().is_some() && pump_power_w.is_none() {
+        PumpPower::Measured
+    } else if pump_power_w.is_some() {
+        if record.pump_on().is_none() {
+            return Err(bad(
+                py,
+                "pump_power",
+                "pump_power needs a `pump` column (0/1) saying when the pump runs".into(),
+            ));
+        }
+        PumpPower::StateTimesCurve(&curve)
+    } else {
+        return Err(bad(
+            py,
+            "pump_power",
+            "the log has no pump_power_w column: give pump_power (W, drawn while the `pump` column is 1)".into(),
+        ));
+    };
+    let a = analyze(record, &config, pump).map_err(|e| bad(py, "log", e.to_string()))?;
+    let i = a.indicators();
+    let reasons: Vec<String> = a.reasons().iter().map(|r| r.to_string()).collect();
+    let row = serde_json::json!({
+        "steady": a.is_steady(),
+        "frequency_hz": i.frequency_hz,
+        "tank_pressure_kpa": i.tank_pressure_gauge_kpa,
+        "valves_on_avg": i.energized_valves_mean,
+        "valve_power_w": i.valve_power_w,
+        "pump_power_w": i.pump_power_w,
+        "power_w": i.system_power_w,
+        "energy_mwh_per_cycle": i.energy_mwh_per_cycle,
+        "cycles": i.window.cycles,
+        "window_start_s": i.window.start_s,
+        "window_end_s": i.window.end_s,
+        "note": (!reasons.is_empty()).then(|| format!("not steady: {}", reasons.join("; "))),
+        "ignored_columns": log.ignored_columns,
+    });
+    Ok(row.to_string())
+}
+
+/// Indicators of a measured log file (CSV, the `airloop analyze` format), as JSON text.
+#[pyfunction]
+#[pyo3(signature = (path, valve_power_w=None, pump_power_w=None, window_s=None))]
+fn analyze_path(
+    py: Python<'_>,
+    path: &str,
+    valve_power_w: Option<f64>,
+    pump_power_w: Option<f64>,
+    window_s: Option<f64>,
+) -> PyResult<String> {
+    let opts = airloop_analysis::LogCsvOptions::default();
+    let log = py
+        .detach(|| no_panic(|| airloop_analysis::read_log_csv_path(path, &opts)))?
+        .map_err(|e| config_error(py, None, &e.to_string(), format!("log '{path}': {e}")))?;
+    no_panic(|| analyze_log(py, log, valve_power_w, pump_power_w, window_s))?
+}
+
+/// Indicators of a measured log given as named columns (f64 bytes each), as JSON text.
+#[pyfunction]
+#[pyo3(signature = (names, columns, valve_power_w=None, pump_power_w=None, window_s=None))]
+fn analyze_columns(
+    py: Python<'_>,
+    names: Vec<String>,
+    columns: Vec<Bound<'_, PyBytes>>,
+    valve_power_w: Option<f64>,
+    pump_power_w: Option<f64>,
+    window_s: Option<f64>,
+) -> PyResult<String> {
+    let cols: Vec<Vec<f64>> = columns
+        .iter()
+        .map(|b| {
+            b.as_bytes()
+                .chunks_exact(8)
+                .map(|c| f64::from_ne_bytes(c.try_into().unwrap_or([0; 8])))
+                .collect()
+        })
+        .collect();
+    let opts = airloop_analysis::LogCsvOptions::default();
+    let log = no_panic(|| airloop_analysis::log_from_columns(&names, cols, &opts))?
+        .map_err(|e| config_error(py, None, &e.to_string(), format!("log: {e}")))?;
+    no_panic(|| analyze_log(py, log, valve_power_w, pump_power_w, window_s))?
+}
+
 /// The names of the embedded systems, the default first.
 #[pyfunction]
 fn embedded() -> Vec<&'static str> {
@@ -1214,6 +1344,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyCosim>()?;
     m.add_function(wrap_pyfunction!(embedded, m)?)?;
     m.add_function(wrap_pyfunction!(gauge_pa, m)?)?;
+    m.add_function(wrap_pyfunction!(analyze_path, m)?)?;
+    m.add_function(wrap_pyfunction!(analyze_columns, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -26,6 +26,7 @@ Example::
 from __future__ import annotations
 
 import json
+import os
 from typing import Any, Dict, Iterable, List, Mapping, Optional, Sequence, Union
 
 import numpy as np
@@ -49,6 +50,7 @@ __all__ = [
     "run",
     "compare",
     "sweep",
+    "analyze",
     "ROW_FIELDS",
 ]
 
@@ -579,6 +581,33 @@ def _run_point(system: "System", point, p_low=None, duration=None, events=False)
     mechanism, p_high_pa, dp_pa = point
     r = system._s.run(mechanism, p_high_pa, p_low, dp_pa, duration, events, False)
     return r.row_json()
+
+
+# -- measured logs ---------------------------------------------------------------------------
+
+
+def analyze(
+    log: Any,
+    *,
+    valve_power: Optional[float] = None,
+    pump_power: Optional[float] = None,
+    window: Optional[float] = None,
+) -> Dict[str, Any]:
+    """The paper's indicators from a measured log, as ``airloop analyze --json``: ``log`` is a
+    path to a CSV log or a ``pandas.DataFrame`` (or a dict of arrays) with the log's columns
+    (``t_s``, ``p_tank_kpa``, ``p_<chamber>_kpa``, ``valve_<name>``, ``pump``,
+    ``pump_power_w``; see ``airloop analyze --help``). ``valve_power`` (W per energized
+    valve), ``pump_power`` (W while ``pump`` is 1), ``window`` (s) as the CLI's flags.
+    Returns the row as a dict (f, p_tank gauge kPa, P, e, cycles, the window, ``note``)."""
+    if isinstance(log, (str, os.PathLike)):
+        text = _core.analyze_path(os.fspath(log), valve_power, pump_power, window)
+    else:
+        cols = {str(k): log[k] for k in (log.columns if hasattr(log, "columns") else log.keys())}
+        names = list(cols)
+        data = [np.ascontiguousarray(np.asarray(cols[n], dtype=np.float64)).tobytes() for n in names]
+        text = _core.analyze_columns(names, data, valve_power, pump_power, window)
+    row = json.loads(text)
+    return {k: (np.nan if v is None and k != "note" else v) for k, v in row.items()}
 
 
 # -- module-level shortcuts ------------------------------------------------------------------
