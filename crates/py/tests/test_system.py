@@ -106,3 +106,34 @@ def test_a_system_pickles(bellows):
     bellows.set("controller.p_high", "70 kPa")
     again = pickle.loads(pickle.dumps(bellows))
     assert again.to_dict() == bellows.to_dict()
+
+
+def _leaves(d, prefix=""):
+    if isinstance(d, dict):
+        for k, v in d.items():
+            yield from _leaves(v, f"{prefix}.{k}" if prefix else k)
+    elif isinstance(d, list) and d and all(isinstance(e, dict) for e in d):
+        for i, e in enumerate(d):
+            yield from _leaves(e, f"{prefix}[{i}]")
+    else:
+        yield prefix, d
+
+
+def test_hostile_values_everywhere_give_airloop_errors_never_a_panic(root):
+    tomllib = pytest.importorskip("tomllib")  # Python >= 3.11
+    doc = tomllib.loads((root / "crates" / "config" / "systems" / "double_bellows.toml").read_text())
+    paths = [p for p, v in _leaves(doc) if not isinstance(v, list)]
+    assert len(paths) > 40
+    bad = ["-1 kPa", "0 s", "1e308 L", "abc", -1.0, 0, 1e300, True]
+    for path in paths:
+        for v in bad:
+            s = airloop.load("double_bellows")
+            try:
+                s.set(path, v)
+            except airloop.ConfigError:
+                continue
+            # Accepted: a short run ends in a result or an airloop error, nothing else.
+            try:
+                s.run(duration="1 s")
+            except (airloop.ConfigError, airloop.SimulationError):
+                pass
