@@ -108,6 +108,7 @@ const PACKAGE_SUITE_DEPS: &[&str] = &[
     "maturin>=1.7,<2",
     "numpy",
     "pandas",
+    "pyarrow",
     "pytest",
     "gymnasium",
     "matplotlib",
