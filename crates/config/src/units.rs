@@ -477,6 +477,11 @@ mod tests {
         assert_eq!(sonic_conductance("0.15 dm3/(s*bar)").unwrap(), 0.15e-8);
         assert_eq!(sonic_conductance("0.15 dm³/(s·bar)").unwrap(), 0.15e-8);
         assert_eq!(sonic_conductance("1.5e-9 m3/(s*Pa)").unwrap(), 1.5e-9);
+        // The unit table's entry is the model's one conversion (fit prints snippets with it).
+        assert_eq!(
+            sonic_conductance("1 dm3/(s*bar)").unwrap(),
+            airloop_model::air::DM3_PER_S_BAR
+        );
         assert_eq!(sonic_conductance("1.5e-9 m3/(s * Pa)").unwrap(), 1.5e-9);
     }
 

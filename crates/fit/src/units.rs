@@ -5,9 +5,7 @@
 
 // The physical constants live once, in `airloop_model::air`; re-exported under this crate's
 // names (R_S_T is the model's ξ) so a fit and the simulator can never disagree on them.
-pub use airloop_model::air::{P_ATM_PA, R_AIR as R_S, RHO_N, T_K, XI as R_S_T};
-/// 1 dm³/(s·bar) in m³/(s·Pa), the datasheet unit of the ISO 6358 sonic conductance.
-pub const DM3_PER_S_BAR: f64 = 1e-8;
+pub use airloop_model::air::{DM3_PER_S_BAR, P_ATM_PA, R_AIR as R_S, RHO_N, T_K, XI as R_S_T};
 /// Pressure scale of the polynomial variables `x = (p − p_a)/1e5` (S38): the model's.
 pub use airloop_model::flow::QUARTIC_P_SCALE_PA as POLY_PRESSURE_SCALE_PA;
 

@@ -132,6 +132,47 @@ pub struct ResultRow {
     pub note: Option<String>,
 }
 
+impl ResultRow {
+    /// The row of `exp` before anything is measured: the working point, every indicator NaN
+    /// (or absent), no cycles, no note. Callers that report a failed run fill in `note`.
+    pub fn unfilled(exp: &Experiment) -> ResultRow {
+        let recirc = !exp.custom && exp.mechanism.recirculates();
+        ResultRow {
+            mechanism: exp.program().label().into(),
+            p_high_kpa: exp.p_high_pa / 1e3,
+            p_low_kpa: exp.p_low_pa / 1e3,
+            dp_kpa: recirc.then_some(exp.dp_pa / 1e3),
+            steady: false,
+            frequency_hz: f64::NAN,
+            tank_pressure_kpa: f64::NAN,
+            valves_on_avg: f64::NAN,
+            valve_power_w: f64::NAN,
+            pump_power_w: f64::NAN,
+            power_w: f64::NAN,
+            energy_mwh_per_cycle: f64::NAN,
+            exergy_supplied_mwh_per_cycle: f64::NAN,
+            exergy_recirculated_mwh_per_cycle: f64::NAN,
+            exergy_recirculation_delivered_mwh_per_cycle: f64::NAN,
+            exergy_link_loss_mwh_per_cycle: f64::NAN,
+            exergy_exhaust_lost_mwh_per_cycle: f64::NAN,
+            groups: None,
+            stroke_frequency_hz: f64::NAN,
+            energy_mwh_per_stroke: f64::NAN,
+            step_frequency_hz: f64::NAN,
+            energy_mwh_per_step: f64::NAN,
+            stride_mm: None,
+            walk_distance_mm: None,
+            walk_speed_mm_per_s: None,
+            walk_time_s: None,
+            actuator_volume_ml: f64::NAN,
+            speed_indicator_ml_per_s: f64::NAN,
+            window_s: exp.window_s,
+            cycles: 0,
+            note: None,
+        }
+    }
+}
+
 /// A run with everything it produced.
 #[derive(Clone, Debug)]
 pub struct RunResult {
@@ -228,39 +269,10 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
             outcome = simulate(&system.network, &mut controller(system, exp)?, &opts)?;
         }
     }
-    let recirc = !exp.custom && exp.mechanism.recirculates();
     let mut row = ResultRow {
-        mechanism: exp.program().label().into(),
-        p_high_kpa: exp.p_high_pa / 1e3,
-        p_low_kpa: exp.p_low_pa / 1e3,
-        dp_kpa: recirc.then_some(exp.dp_pa / 1e3),
-        steady: false,
-        frequency_hz: f64::NAN,
-        tank_pressure_kpa: f64::NAN,
-        valves_on_avg: f64::NAN,
-        valve_power_w: f64::NAN,
-        pump_power_w: f64::NAN,
-        power_w: f64::NAN,
-        energy_mwh_per_cycle: f64::NAN,
-        exergy_supplied_mwh_per_cycle: f64::NAN,
-        exergy_recirculated_mwh_per_cycle: f64::NAN,
-        exergy_recirculation_delivered_mwh_per_cycle: f64::NAN,
-        exergy_link_loss_mwh_per_cycle: f64::NAN,
-        exergy_exhaust_lost_mwh_per_cycle: f64::NAN,
         groups: (!exp.custom).then(|| system.layout.resolved_groups().len()),
-        stroke_frequency_hz: f64::NAN,
-        energy_mwh_per_stroke: f64::NAN,
-        step_frequency_hz: f64::NAN,
-        energy_mwh_per_step: f64::NAN,
-        stride_mm: None,
-        walk_distance_mm: None,
-        walk_speed_mm_per_s: None,
-        walk_time_s: None,
-        actuator_volume_ml: f64::NAN,
-        speed_indicator_ml_per_s: f64::NAN,
-        window_s: exp.window_s,
         cycles: outcome.cycles,
-        note: None,
+        ..ResultRow::unfilled(exp)
     };
     if let Some(s) = &outcome.stall {
         row.note = Some(format!(

@@ -13,6 +13,8 @@ pub const XI: f64 = R_AIR * T_K;
 /// Density at ANR normal conditions (20 °C, 101.325 kPa), kg/m³: a volumetric ANR flow `q`
 /// (m³/s) is the mass flow `RHO_N·q`. [`Air::rho_normal`] of the default air.
 pub const RHO_N: f64 = P_ATM_PA / (R_AIR * T_K);
+/// 1 dm³/(s·bar) in m³/(s·Pa): the datasheet unit of the ISO 6358 sonic conductance C.
+pub const DM3_PER_S_BAR: f64 = 1e-8;
 
 /// Ambient conditions and gas constant.
 ///

@@ -699,24 +699,8 @@ impl PySystem {
 
 fn failed_row(e: &Experiment, why: String) -> ResultRow {
     ResultRow {
-        mechanism: e.program().label().into(),
-        p_high_kpa: e.p_high_pa / 1e3,
-        p_low_kpa: e.p_low_pa / 1e3,
-        dp_kpa: e.mechanism.recirculates().then_some(e.dp_pa / 1e3),
-        steady: false,
-        frequency_hz: f64::NAN,
-        tank_pressure_kpa: f64::NAN,
-        valves_on_avg: f64::NAN,
-        valve_power_w: f64::NAN,
-        pump_power_w: f64::NAN,
-        power_w: f64::NAN,
-        energy_mwh_per_cycle: f64::NAN,
-        exergy_supplied_mwh_per_cycle: f64::NAN,
-        exergy_recirculated_mwh_per_cycle: f64::NAN,
-        exergy_exhaust_lost_mwh_per_cycle: f64::NAN,
-        window_s: e.window_s,
-        cycles: 0,
         note: Some(format!("error: {why}")),
+        ..ResultRow::unfilled(e)
     }
 }
 
