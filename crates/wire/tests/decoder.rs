@@ -1,0 +1,111 @@
+//! The decoder never panics and is back in sync after any garbage (issue 11).
+
+use airloop_wire::{Decoder, MAX_FRAME, MAX_SENSORS, Message, Sample, encode};
+use proptest::prelude::*;
+
+fn frame(msg: &Message) -> Vec<u8> {
+    let mut out = [0u8; MAX_FRAME];
+    let n = encode(msg, &mut out).expect("fits");
+    out[..n].to_vec()
+}
+
+fn sample(seq: u32, p: &[f64]) -> Message {
+    Message::Sample(Sample::new(seq, seq as f64 * 1e-3, p).unwrap())
+}
+
+/// Feeds `bytes`, returns the good messages and the count of errors reported.
+fn feed(d: &mut Decoder, bytes: &[u8]) -> (Vec<Message>, u32) {
+    let mut good = Vec::new();
+    let mut bad = 0;
+    for &b in bytes {
+        match d.push(b) {
+            Some(Ok(m)) => good.push(m),
+            Some(Err(_)) => bad += 1,
+            None => {}
+        }
+    }
+    (good, bad)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+    #[test]
+    fn random_bytes_never_panic_and_a_zero_resynchronises(
+        garbage in proptest::collection::vec(any::<u8>(), 0..2000),
+        seq in any::<u32>(),
+        p in proptest::collection::vec(-1e6f64..1e6, 0..=MAX_SENSORS),
+    ) {
+        let mut d = Decoder::new();
+        let (_, bad) = feed(&mut d, &garbage);
+        prop_assert_eq!(bad, d.bad_frames());
+        // One 0x00 ends whatever the garbage left half-read; the next frame is whole.
+        let msg = sample(seq, &p);
+        let mut tail = vec![0u8];
+        tail.extend(frame(&msg));
+        let (good, _) = feed(&mut d, &tail);
+        prop_assert_eq!(good.last(), Some(&msg));
+    }
+
+    #[test]
+    fn truncated_and_corrupted_frames_are_dropped_and_counted(
+        seq in any::<u32>(),
+        cut in 1usize..40,
+        flip_at in 0usize..200,
+        flip in 1u8..=255,
+    ) {
+        let msg = sample(seq, &[1.2e5, 1.0e5, 2.3e5]);
+        let whole = frame(&msg);
+        let mut d = Decoder::new();
+        // A frame cut short, ended by the next frame's delimiter: one bad frame.
+        let cut = cut.min(whole.len() - 2);
+        let mut truncated = whole[..cut].to_vec();
+        truncated.push(0);
+        let (good, bad) = feed(&mut d, &truncated);
+        prop_assert!(good.is_empty());
+        prop_assert_eq!(bad, 1);
+        // One byte changed: a frame the decoder reports (two if the byte became a delimiter,
+        // which cuts it in two), never the message sent.
+        let mut bent = whole.clone();
+        let i = flip_at % (whole.len() - 1);
+        bent[i] ^= flip;
+        let mut results = 0;
+        for &b in &bent {
+            if let Some(r) = d.push(b) {
+                results += 1;
+                prop_assert_ne!(r, Ok(msg.clone()));
+            }
+        }
+        prop_assert_eq!(results, if bent[i] == 0 { 2 } else { 1 });
+        // And the next whole frame is read.
+        let (good, _) = feed(&mut d, &whole);
+        prop_assert_eq!(good, vec![msg]);
+        // (A CRC-16 passes a scrambled frame with odds 2^-16, so "bad" is not asserted here.)
+        prop_assert!(d.bad_frames() >= 1);
+    }
+
+    #[test]
+    fn every_message_round_trips(seq in any::<u32>(), valves in any::<u16>(), pump in any::<bool>()) {
+        for msg in [
+            Message::Commands(airloop_wire::Commands { seq, valves, pump }),
+            Message::Heartbeat { seq },
+        ] {
+            let f = frame(&msg);
+            let mut d = Decoder::new();
+            let (good, bad) = feed(&mut d, &f);
+            prop_assert_eq!(good, vec![msg]);
+            prop_assert_eq!(bad, 0);
+        }
+    }
+}
+
+#[test]
+fn an_overlong_frame_is_one_bad_frame() {
+    let mut d = Decoder::new();
+    let mut bytes = vec![1u8; 3 * MAX_FRAME];
+    bytes.push(0);
+    bytes.extend(frame(&Message::Heartbeat { seq: 1 }));
+    let (good, bad) = feed(&mut d, &bytes);
+    assert_eq!(bad, 1);
+    assert_eq!(good, vec![Message::Heartbeat { seq: 1 }]);
+}
