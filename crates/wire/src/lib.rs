@@ -19,6 +19,11 @@
 //! Sizes are bounded ([`MAX_SENSORS`], [`MAX_VALVES`], [`MAX_CHAMBERS`]), so neither side
 //! allocates to receive: a frame never exceeds [`MAX_FRAME`] bytes on the wire.
 #![no_std]
+extern crate alloc;
+
+pub mod control;
+
+pub use control::{ConfigureError, Program, set_valves, valve_mask};
 
 use serde::{Deserialize, Serialize};
 
@@ -36,6 +41,9 @@ pub const MAX_LINKS: usize = 8;
 pub const MAX_BODY: usize = 256;
 /// Largest frame on the wire: COBS adds one byte per 254 plus one, then the `0x00`.
 pub const MAX_FRAME: usize = MAX_BODY + MAX_BODY / 254 + 2;
+/// Highest absolute pressure a sample may carry, Pa (20 bar): anything above is a broken
+/// sensor or a unit mix-up, not a reading.
+pub const P_MAX_PA: f64 = 2.0e6;
 /// "No such port" in the byte-sized index fields.
 pub const NONE: u8 = 0xFF;
 
@@ -123,6 +131,11 @@ impl Sample {
             n: p.len() as u8,
             p_pa,
         })
+    }
+
+    /// True when every carried value is a pressure: finite, > 0 and at most [`P_MAX_PA`].
+    pub fn in_range(&self) -> bool {
+        self.pressures().iter().all(|&p| p > 0.0 && p <= P_MAX_PA)
     }
 
     /// The pressures carried (an `n` beyond [`MAX_SENSORS`] reads as all of them).

@@ -64,8 +64,8 @@ proptest! {
         let (good, bad) = feed(&mut d, &truncated);
         prop_assert!(good.is_empty());
         prop_assert_eq!(bad, 1);
-        // One byte changed: a frame the decoder reports (two if the byte became a delimiter,
-        // which cuts it in two), never the message sent.
+        // One byte changed: a frame the decoder reports (or its pieces, if the byte became a
+        // delimiter), never the message sent.
         let mut bent = whole.clone();
         let i = flip_at % (whole.len() - 1);
         bent[i] ^= flip;
@@ -76,7 +76,10 @@ proptest! {
                 prop_assert_ne!(r, Ok(msg.clone()));
             }
         }
-        prop_assert_eq!(results, if bent[i] == 0 { 2 } else { 1 });
+        // An empty piece (a delimiter next to another) is no frame.
+        let pieces = bent.split(|&b| b == 0).filter(|p| !p.is_empty()).count();
+        prop_assert_eq!(results, pieces);
+        prop_assert!(pieces >= 1);
         // And the next whole frame is read.
         let (good, _) = feed(&mut d, &whole);
         prop_assert_eq!(good, vec![msg]);
