@@ -15,8 +15,8 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use cmd::{
-    AnalyzeArgs, CalibrateArgs, CompareArgs, DesignArgs, FitArgs, FmuArgs, RigArgs, RunArgs, ShowArgs, StatsArgs,
-    SweepArgs,
+    AnalyzeArgs, CalibrateArgs, CompareArgs, DesignArgs, FitArgs, FmuArgs, HilArgs, RigArgs, RunArgs, ShowArgs,
+    StatsArgs, SweepArgs,
 };
 
 const EXAMPLES: &str = "\
@@ -73,6 +73,8 @@ enum Command {
     Calibrate(CalibrateArgs),
     /// Export the system as an FMI 2.0 co-simulation FMU (plant only, or with its controller).
     Fmu(FmuArgs),
+    /// Hardware in the loop: the plant in lockstep with the controller firmware under qemu.
+    Hil(HilArgs),
 }
 
 /// Value names of the options that take a quantity or a number. A value of theirs may start
@@ -155,6 +157,7 @@ fn main() -> ExitCode {
         Some(Command::Rig(a)) => cmd::rig::run(&a, json),
         Some(Command::Calibrate(a)) => cmd::calibrate::run(&a, json),
         Some(Command::Fmu(a)) => cmd::fmu::run(&a, json),
+        Some(Command::Hil(a)) => cmd::hil::run(&a, json),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -109,12 +109,75 @@ pub struct Configure {
 }
 
 /// Host → board: one sensor sample. Also feeds the board's heartbeat watchdog.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+///
+/// On the wire: `seq`, `t_s`, then the `n` pressures carried (a postcard sequence, not the
+/// whole array): a sample's bytes are most of the line's traffic at 1 kHz.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sample {
     pub seq: u32,
     pub t_s: f64,
     pub n: u8,
     pub p_pa: [f64; MAX_SENSORS],
+}
+
+impl Serialize for Sample {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeTuple;
+        let mut t = s.serialize_tuple(3)?;
+        t.serialize_element(&self.seq)?;
+        t.serialize_element(&self.t_s)?;
+        t.serialize_element(self.pressures())?;
+        t.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for Sample {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::{Error, SeqAccess, Visitor};
+        struct Pressures([f64; MAX_SENSORS], u8);
+        impl<'de> Deserialize<'de> for Pressures {
+            fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+                struct V;
+                impl<'de> Visitor<'de> for V {
+                    type Value = Pressures;
+                    fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                        write!(f, "at most {MAX_SENSORS} pressures")
+                    }
+                    fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> Result<Pressures, A::Error> {
+                        let mut p = Pressures([0.0; MAX_SENSORS], 0);
+                        while let Some(x) = a.next_element::<f64>()? {
+                            let slot =
+                                p.0.get_mut(p.1 as usize)
+                                    .ok_or_else(|| A::Error::invalid_length(MAX_SENSORS + 1, &self))?;
+                            *slot = x;
+                            p.1 += 1;
+                        }
+                        Ok(p)
+                    }
+                }
+                d.deserialize_seq(V)
+            }
+        }
+        struct S;
+        impl<'de> Visitor<'de> for S {
+            type Value = Sample;
+            fn expecting(&self, f: &mut core::fmt::Formatter) -> core::fmt::Result {
+                f.write_str("a sample (seq, t_s, pressures)")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut a: A) -> Result<Sample, A::Error> {
+                let seq = a.next_element()?.ok_or_else(|| A::Error::invalid_length(0, &self))?;
+                let t_s = a.next_element()?.ok_or_else(|| A::Error::invalid_length(1, &self))?;
+                let p: Pressures = a.next_element()?.ok_or_else(|| A::Error::invalid_length(2, &self))?;
+                Ok(Sample {
+                    seq,
+                    t_s,
+                    n: p.1,
+                    p_pa: p.0,
+                })
+            }
+        }
+        d.deserialize_tuple(3, S)
+    }
 }
 
 impl Sample {

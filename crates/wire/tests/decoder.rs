@@ -112,3 +112,12 @@ fn an_overlong_frame_is_one_bad_frame() {
     assert_eq!(bad, 1);
     assert_eq!(good, vec![Message::Heartbeat { seq: 1 }]);
 }
+
+#[test]
+fn a_sample_carries_only_its_pressures() {
+    // 3 sensors: variant 1 + seq 1 + t 8 + count 1 + 3 × 8, with version, CRC and COBS.
+    let f = frame(&sample(5, &[1.0e5, 1.1e5, 2.2e5]));
+    assert!(f.len() <= 1 + 1 + 8 + 1 + 24 + 1 + 2 + 2 + 1, "{} bytes", f.len());
+    let nine = [1e5; MAX_SENSORS + 1];
+    assert!(Sample::new(0, 0.0, &nine).is_none());
+}

@@ -1,0 +1,370 @@
+//! `airloop hil SYSTEM --qemu FIRMWARE.elf`: hardware in the loop (issue 11, docs/hardware.md).
+//!
+//! The plant is the co-simulation handle in plant-only mode; the controller is the firmware,
+//! under `qemu-system-arm -M mps2-an386` with its UART0 on qemu's stdio, spoken to through
+//! the `airloop-wire` protocol. Lockstep, at the system's sample rate: at `t_k = k / rate` the
+//! host sends the plant's pressures, waits for the board's commands, applies them at `t_k` and
+//! steps the plant to `t_(k+1)`, which is the loop `airloop run` runs with the controller
+//! inside. The log is the `--trace` format of `run`, which `airloop analyze` reads.
+
+use std::io::{Read, Write};
+use std::path::PathBuf;
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
+use std::time::{Duration, Instant};
+
+use airloop_config::Program;
+use airloop_control::{Commands, Mechanism};
+use airloop_engine::{Cosim, Mode, Trace};
+use airloop_wire::{self as wire, FrameError, Message};
+use clap::Args;
+use serde::Serialize;
+
+use super::{Result, RunSettings, checked_mechanisms, experiment_of, label, num, parse_mechanism, print_json};
+use crate::trace_file;
+use crate::units::{self, kpa};
+
+const EXAMPLES: &str = "\
+Examples:
+  (cd firmware && cargo build --release)
+  airloop hil double_bellows --mechanism iear --duration 60s \\
+      --qemu target/firmware/thumbv7em-none-eabihf/release/airloop-firmware --log hil.csv
+  airloop analyze hil.csv
+
+qemu-system-arm runs the firmware on an emulated MPS2-AN386 (Cortex-M4F) with
+`-icount shift=0`, so board time is one instruction per ns and the reported worst-case
+update cost is in instructions (40 per SysTick tick of the 25 MHz clock).";
+
+/// SysTick ticks per instruction under `-icount shift=0`: 1 ns per instruction at 25 MHz.
+const INSTRUCTIONS_PER_TICK: u32 = 40;
+
+#[derive(Args, Debug)]
+#[command(after_help = EXAMPLES)]
+pub struct HilArgs {
+    /// System: an embedded name (see `airloop systems`) or a system file
+    pub system: String,
+    /// Mechanism: dido, iear, eear, iear+eear [default: the system's]
+    #[arg(long, value_parser = parse_mechanism)]
+    pub mechanism: Option<Mechanism>,
+    /// Inflation threshold p_high, gauge (Pa, kPa, bar) [default: the system's]
+    #[arg(long, value_name = "P", value_parser = units::pressure_pa)]
+    pub p_high: Option<f64>,
+    /// IEAR recirculation stops when the chambers differ by Δp (Pa, kPa, bar) [default: the system's]
+    #[arg(long, value_name = "P", value_parser = units::pressure_difference_pa)]
+    pub dp: Option<f64>,
+    #[command(flatten)]
+    pub settings: RunSettings,
+    /// The firmware ELF to run under qemu-system-arm (mps2-an386)
+    #[arg(long, value_name = "FIRMWARE.elf")]
+    pub qemu: PathBuf,
+    /// Write the measured log (the `run --trace` columns) to FILE.csv or FILE.parquet
+    #[arg(long, value_name = "FILE.csv")]
+    pub log: Option<PathBuf>,
+    /// Longest wait for one answer of the board (s, ms) before giving up
+    #[arg(long, value_name = "T", value_parser = units::duration_s, default_value = "10s")]
+    pub timeout: f64,
+}
+
+/// The board on the other end of a byte stream: frames out, decoded frames in.
+struct Link {
+    child: Child,
+    tx: ChildStdin,
+    rx: Receiver<std::result::Result<Message, FrameError>>,
+    timeout: Duration,
+    host_bad_frames: u32,
+}
+
+impl Link {
+    fn qemu(elf: &std::path::Path, timeout_s: f64) -> Result<Self> {
+        if !elf.is_file() {
+            return Err(format!("firmware '{}': no such file", elf.display()).into());
+        }
+        let mut child = Command::new("qemu-system-arm")
+            .args(["-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "stdio"])
+            .args(
+                std::env::var("AIRLOOP_QEMU_ARGS")
+                    .map(|a| a.split_whitespace().map(String::from).collect::<Vec<_>>())
+                    .unwrap_or_else(|_| vec!["-icount".into(), "shift=0".into()]),
+            )
+            .arg("-kernel")
+            .arg(elf)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .map_err(|e| {
+                format!("cannot start qemu-system-arm ({e}); install it (Debian: apt-get install qemu-system-arm)")
+            })?;
+        let tx = child.stdin.take().ok_or_else(|| "qemu: no stdin".to_string())?;
+        let mut out = child.stdout.take().ok_or_else(|| "qemu: no stdout".to_string())?;
+        let (send, rx) = channel();
+        std::thread::spawn(move || {
+            let mut dec = wire::Decoder::new();
+            let mut buf = [0u8; 4096];
+            while let Ok(n) = out.read(&mut buf) {
+                if n == 0 {
+                    break;
+                }
+                for &b in &buf[..n] {
+                    if let Some(r) = dec.push(b)
+                        && send.send(r).is_err()
+                    {
+                        return;
+                    }
+                }
+            }
+        });
+        Ok(Link {
+            child,
+            tx,
+            rx,
+            timeout: Duration::from_secs_f64(timeout_s),
+            host_bad_frames: 0,
+        })
+    }
+
+    fn send(&mut self, msg: &Message) -> Result<()> {
+        let mut out = [0u8; wire::MAX_FRAME];
+        let n = wire::encode(msg, &mut out).ok_or_else(|| "a message does not fit a frame".to_string())?;
+        self.tx
+            .write_all(&out[..n])
+            .and_then(|()| self.tx.flush())
+            .map_err(|e| format!("cannot write to the board: {e}{}", self.exit_note()).into())
+    }
+
+    /// The next good frame; bad ones are counted (a version mismatch is an error).
+    fn recv(&mut self) -> Result<Message> {
+        let deadline = Instant::now() + self.timeout;
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.rx.recv_timeout(left) {
+                Ok(Ok(m)) => return Ok(m),
+                Ok(Err(FrameError::Version { got })) => {
+                    return Err(format!(
+                        "the board speaks protocol version {got}, this host version {}: flash a matching firmware",
+                        wire::VERSION
+                    )
+                    .into());
+                }
+                Ok(Err(_)) => self.host_bad_frames += 1,
+                Err(RecvTimeoutError::Timeout) => {
+                    return Err(format!(
+                        "no answer from the board within {} s{}",
+                        self.timeout.as_secs_f64(),
+                        self.exit_note()
+                    )
+                    .into());
+                }
+                Err(RecvTimeoutError::Disconnected) => {
+                    return Err(format!("the board's output ended{}", self.exit_note()).into());
+                }
+            }
+        }
+    }
+
+    /// Why the emulator is gone, if it is.
+    fn exit_note(&mut self) -> String {
+        match self.child.try_wait() {
+            Ok(Some(status)) => {
+                let mut err = String::new();
+                if let Some(e) = self.child.stderr.as_mut() {
+                    let _ = e.read_to_string(&mut err);
+                }
+                format!(" (qemu exited: {status}; {})", err.trim())
+            }
+            _ => String::new(),
+        }
+    }
+}
+
+impl Drop for Link {
+    fn drop(&mut self) {
+        // The emulator is ours: stop it, and reap it.
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+#[derive(Serialize)]
+struct HilRow {
+    mechanism: String,
+    cycles: u64,
+    stalled: bool,
+    samples: u64,
+    board_bad_frames: u32,
+    host_bad_frames: u32,
+    failsafes: u32,
+    update_max_instructions: u64,
+    wall_s: f64,
+}
+
+pub fn run(args: &HilArgs, json: bool) -> Result<()> {
+    if let Some(p) = &args.log {
+        trace_file::check_path(p)?;
+    }
+    let system = crate::systems::load(&args.system)?;
+    let program = match args.mechanism {
+        Some(m) => Program::Template(m),
+        None => system.default_program(),
+    };
+    let Program::Template(mechanism) = program else {
+        return Err(
+            "a custom phase list cannot be sent to a board (the wire protocol carries a template); \
+                    give --mechanism"
+                .to_string()
+                .into(),
+        );
+    };
+    checked_mechanisms(&system, &[mechanism])?;
+    let exp = experiment_of(&system, program, args.p_high, args.dp, &args.settings)?;
+    let Mode::Sampled { rate_hz } = exp.options.mode else {
+        return Err("hil runs at the system's sample rate; --events does not apply"
+            .to_string()
+            .into());
+    };
+    let thresholds = exp.thresholds(&system);
+    // The host builds the controller too: its errors name the system's fields, before qemu starts.
+    system.controller(program, &thresholds).map_err(|e| e.to_string())?;
+    let net = &system.network;
+    let cfg = wire::Configure::new(&wire::Program {
+        mechanism,
+        layout: &system.layout,
+        thresholds,
+        pump: system.controller.pump.clone(),
+        stall: system.controller.stall,
+        n_sensors: net.nodes.len(),
+        n_valves: net.valves.len(),
+        sample_rate_hz: rate_hz,
+        // Board time under -icount runs while the host integrates: a second is far beyond a
+        // 1 ms step's host time, and well inside any stuck host.
+        heartbeat_timeout_ms: 1000,
+    })
+    .map_err(|e| format!("system '{}': {e}", system.name))?;
+
+    let started = Instant::now();
+    let mut link = Link::qemu(&args.qemu, args.timeout)?;
+    link.send(&Message::Configure(cfg))?;
+    loop {
+        match link.recv()? {
+            Message::Status(s) if s.flags & wire::flags::CONFIG_REFUSED != 0 => {
+                return Err("the board refused the configuration".to_string().into());
+            }
+            Message::Status(s) if s.flags == 0 => break,
+            _ => {}
+        }
+    }
+
+    let opts = exp.options.clone();
+    let mut cs = Cosim::plant_only(net, &opts).map_err(|e| e.to_string())?;
+    let n = (opts.duration_s * rate_hz).round() as u64;
+    let mut trace = Trace::new(net);
+    let mut cmd = Commands::new(net.valves.len());
+    let mut cycle_starts = Vec::new();
+    let mut last = None;
+    let mut status = None;
+    for k in 0..=n {
+        let t = k as f64 / rate_hz;
+        let sample = wire::Sample::new(k as u32, t, cs.pressures()).ok_or_else(|| {
+            format!(
+                "{} sensors; the wire protocol carries {}",
+                net.nodes.len(),
+                wire::MAX_SENSORS
+            )
+        })?;
+        link.send(&Message::Sample(sample))?;
+        let c = loop {
+            match link.recv()? {
+                Message::Commands(c) if c.seq == k as u32 => break c,
+                _ => {}
+            }
+        };
+        let s = loop {
+            match link.recv()? {
+                Message::Status(s) if s.seq == k as u32 => break s,
+                _ => {}
+            }
+        };
+        wire::set_valves(c.valves, &mut cmd.valves);
+        cmd.pump = c.pump;
+        cs.set_commands(&cmd).map_err(|e| e.to_string())?;
+        if last.is_some_and(|c| s.cycles > c) {
+            cycle_starts.push(t);
+        }
+        last = Some(s.cycles);
+        record(&mut trace, &cs, t, &cmd);
+        status = Some(s);
+        if k < n {
+            cs.step_to((k + 1) as f64 / rate_hz).map_err(|e| e.to_string())?;
+        }
+    }
+    let s = status.ok_or_else(|| "no sample was run".to_string())?;
+    if let Some(path) = &args.log {
+        trace_file::write(path, &trace, net.air.p_atm_pa, &cycle_starts)?;
+    }
+    let row = HilRow {
+        mechanism: mechanism.as_str().into(),
+        cycles: s.cycles as u64,
+        stalled: s.stall.is_some(),
+        samples: n + 1,
+        board_bad_frames: s.bad_frames,
+        host_bad_frames: link.host_bad_frames,
+        failsafes: s.failsafes,
+        update_max_instructions: s.update_max_ticks as u64 * INSTRUCTIONS_PER_TICK as u64,
+        wall_s: started.elapsed().as_secs_f64(),
+    };
+    drop(link);
+    if json {
+        print_json(&args.system, std::slice::from_ref(&row))?;
+    } else {
+        println!(
+            "{} on {} under qemu (mps2-an386): p_high = {} kPa, p_low = {} kPa, {} s, {} cycles",
+            label(&row.mechanism),
+            system.name,
+            kpa(exp.p_high_pa),
+            kpa(exp.p_low_pa),
+            opts.duration_s,
+            row.cycles
+        );
+        if let Some((phase, t)) = s.stall {
+            println!("  STALLED in phase {phase} at {} s", num(t, 3));
+        }
+        println!("  samples             {}", row.samples);
+        println!(
+            "  bad frames          {} at the board, {} at the host",
+            row.board_bad_frames, row.host_bad_frames
+        );
+        println!("  fail-safes          {}", row.failsafes);
+        println!("  worst update        ~{} instructions", row.update_max_instructions);
+        println!("  wall time           {} s", num(row.wall_s, 1));
+    }
+    if let Some(p) = &args.log {
+        eprintln!("wrote {}", p.display());
+    }
+    Ok(())
+}
+
+/// One row of the log at `t`: the plant's outputs and the commands that hold from `t`.
+fn record(trace: &mut Trace, cs: &Cosim<'_>, t: f64, cmd: &Commands) {
+    trace.t_s.push(t);
+    for (col, p) in trace.p_abs_pa.iter_mut().zip(cs.pressures()) {
+        col.push(*p);
+    }
+    for (col, v) in trace.volume_m3.iter_mut().zip(cs.volumes()) {
+        col.push(*v);
+    }
+    for (col, th) in trace.theta_rad.iter_mut().zip(cs.bending_angles()) {
+        col.push(*th);
+    }
+    for (col, g) in trace.gamma.iter_mut().zip(cs.open_degrees()) {
+        col.push(*g);
+    }
+    for (col, c) in trace.command.iter_mut().zip(&cmd.valves) {
+        col.push(*c);
+    }
+    for (col, q) in trace.passage_flow_kg_s.iter_mut().zip(cs.passage_flows()) {
+        col.push(*q);
+    }
+    trace.pump_on.push(cmd.pump);
+    trace.pump_power_w.push(cs.pump_power_w());
+    trace.valve_power_w.push(cs.valve_power_w());
+}
