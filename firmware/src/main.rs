@@ -23,7 +23,7 @@ use core::sync::atomic::{AtomicU32, Ordering};
 
 use airloop_control::{Commands, Controller, PhaseController};
 use airloop_wire::{self as wire, Message, flags};
-use cortex_m::peripheral::{NVIC, SCB, SYST, syst::SystClkSource};
+use cortex_m::peripheral::{NVIC, SYST, syst::SystClkSource};
 use cortex_m_rt::{entry, exception};
 use embedded_alloc::LlffHeap as Heap;
 
@@ -43,39 +43,15 @@ fn SysTick() {
     MILLIS.fetch_add(1, Ordering::Relaxed);
 }
 
-/// Board time in SysTick ticks since boot (not monotonic: see [`Clock`]).
-///
-/// The counter can wrap while its interrupt is still pending: the pending bit, read on both
-/// sides of the counter and equal, says whether the count read belongs to the next millisecond.
-fn raw_ticks() -> u64 {
-    loop {
-        let ms = MILLIS.load(Ordering::Relaxed);
-        let wrapped = SCB::is_pendst_pending();
-        let left = SYST::get_current();
-        if SCB::is_pendst_pending() != wrapped || MILLIS.load(Ordering::Relaxed) != ms {
-            continue;
-        }
-        let ms = ms as u64 + u64::from(wrapped);
-        return ms * TICKS_PER_MS as u64 + (TICKS_PER_MS - 1 - left.min(TICKS_PER_MS - 1)) as u64;
-    }
-}
-
-/// A monotonic board clock. qemu's SysTick reloads its counter before the wrap has set the
-/// pending bit or run the handler (its timer callback comes later), so a raw reading can be
-/// one millisecond behind the previous one; such a reading is moved forward by that
-/// millisecond, which the handler then catches up with.
-struct Clock {
-    last: u64,
-}
-
-impl Clock {
-    fn now(&mut self) -> u64 {
-        let mut t = raw_ticks();
-        if t < self.last {
-            t += TICKS_PER_MS as u64;
-        }
-        self.last = self.last.max(t);
-        t
+/// SysTick ticks from the counter value `start` to `end`, for a span shorter than one
+/// reload period (1 ms, 25 000 ticks: an `update` is a few thousand instructions). The down
+/// counter alone is used, not the millisecond count: qemu reloads the counter before its
+/// interrupt has run, so the two can disagree for a moment.
+fn ticks_between(start: u32, end: u32) -> u32 {
+    if end <= start {
+        start - end
+    } else {
+        start + TICKS_PER_MS - end
     }
 }
 
@@ -152,7 +128,6 @@ fn drive(_valves: u16, _pump: bool) {}
 
 struct Board {
     uart: Uart,
-    clock: Clock,
     dec: wire::Decoder,
     ctl: Option<PhaseController>,
     cmd: Commands,
@@ -257,10 +232,10 @@ impl Board {
                     self.close_all();
                 } else {
                     self.flags &= !flags::BAD_SAMPLE;
-                    let t0 = self.clock.now();
+                    let t0 = SYST::get_current();
                     ctl.update(s.t_s, s.pressures(), &mut self.cmd);
-                    let dt = self.clock.now().saturating_sub(t0);
-                    self.update_max_ticks = self.update_max_ticks.max(dt.min(u32::MAX as u64) as u32);
+                    let dt = ticks_between(t0, SYST::get_current());
+                    self.update_max_ticks = self.update_max_ticks.max(dt);
                 }
                 self.send_commands();
                 self.send_status();
@@ -305,7 +280,6 @@ fn main() -> ! {
 
     let mut board = Board {
         uart: Uart::init(),
-        clock: Clock { last: 0 },
         dec: wire::Decoder::new(),
         ctl: None,
         cmd: Commands::new(wire::MAX_VALVES),

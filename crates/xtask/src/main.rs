@@ -121,7 +121,51 @@ fn mcu_targets() -> Result<(), String> {
     Err(format!("`rustup target add` refused ({})", last.trim()))
 }
 
+fn ci() -> bool {
+    std::env::var("CI").as_deref() == Ok("true")
+}
+
+/// qemu-system-arm on the PATH, installed with apt-get when running as root; or why not.
+fn qemu() -> Result<(), String> {
+    let present = || {
+        Command::new("qemu-system-arm")
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if present() {
+        return Ok(());
+    }
+    let root = Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| o.stdout.trim_ascii() == b"0");
+    if !root {
+        return Err("qemu-system-arm is not installed and this is not root (apt-get install qemu-system-arm)".into());
+    }
+    for args in [&["update", "-qq"][..], &["install", "-y", "-qq", "qemu-system-arm"][..]] {
+        let out = Command::new("apt-get")
+            .args(args)
+            .env("DEBIAN_FRONTEND", "noninteractive")
+            .output()
+            .map_err(|e| format!("apt-get not found ({e})"))?;
+        if !out.status.success() {
+            let err = String::from_utf8_lossy(&out.stderr);
+            let last = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+            return Err(format!("apt-get {} failed ({})", args.join(" "), last.trim()));
+        }
+    }
+    if present() {
+        Ok(())
+    } else {
+        Err("apt-get installed qemu-system-arm but it does not run".into())
+    }
+}
+
+/// The microcontroller builds of `airloop-control` and `airloop-wire`, the firmware (its own
+/// workspace under firmware/), and the tests that run it under qemu (crates/cli/tests/hil.rs).
 fn firmware_suite() -> Result<(), String> {
+    let started = std::time::Instant::now();
     if let Err(why) = mcu_targets() {
         // A refused target install may skip even under CI (the machine's toolchain is not
         // ours to change); it says why.
@@ -143,6 +187,33 @@ fn firmware_suite() -> Result<(), String> {
             ]),
         )?;
     }
+    let fw_dir = root().join("firmware");
+    run(
+        "cargo build --release (firmware/)",
+        cargo()
+            .current_dir(&fw_dir)
+            .args(["build", "--release", "--target-dir"])
+            .arg(root().join("target/firmware")),
+    )?;
+    let elf = root().join("target/firmware/thumbv7em-none-eabihf/release/airloop-firmware");
+    match qemu() {
+        Ok(()) => {}
+        Err(why) if !ci() => {
+            println!("skipping the firmware tests under qemu: {why}");
+            return Ok(());
+        }
+        Err(why) => return Err(format!("the firmware tests cannot run under CI: {why}")),
+    }
+    run(
+        "the firmware tests under qemu",
+        cargo()
+            .args(["test", "--release", "-p", "airloop", "--test", "hil"])
+            .env("AIRLOOP_FIRMWARE", &elf),
+    )?;
+    println!(
+        "firmware suite: {:.0} s (builds and qemu runs)",
+        started.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 

@@ -254,7 +254,9 @@ pub fn run(args: &HilArgs, json: bool) -> Result<()> {
         }
     }
 
-    let opts = exp.options.clone();
+    let mut opts = exp.options.clone();
+    // The handle records nothing itself: the log is written from its outputs below.
+    opts.record_hz = None;
     let mut cs = Cosim::plant_only(net, &opts).map_err(|e| e.to_string())?;
     let n = (opts.duration_s * rate_hz).round() as u64;
     let mut trace = Trace::new(net);
