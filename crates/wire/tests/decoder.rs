@@ -121,3 +121,31 @@ fn a_sample_carries_only_its_pressures() {
     let nine = [1e5; MAX_SENSORS + 1];
     assert!(Sample::new(0, 0.0, &nine).is_none());
 }
+
+/// The worst-case frame sizes docs/hardware.md gives (the line budget at 1 kHz).
+#[test]
+fn worst_case_frame_sizes() {
+    let p = [1.5e5; 3];
+    let worst_sample = frame(&Message::Sample(Sample::new(u32::MAX, 59.999, &p).unwrap()));
+    assert!(worst_sample.len() <= 20 + 8 * 3, "sample {}", worst_sample.len());
+    let c = frame(&Message::Commands(airloop_wire::Commands {
+        seq: u32::MAX,
+        valves: u16::MAX,
+        pump: true,
+    }));
+    assert!(c.len() <= 15, "commands {}", c.len());
+    let s = frame(&Message::Status(airloop_wire::Status {
+        seq: u32::MAX,
+        phase: u16::MAX,
+        cycles: u32::MAX,
+        cycle_start_s: 1.0,
+        stall: Some((u16::MAX, 1.0)),
+        bad_frames: u32::MAX,
+        failsafes: u32::MAX,
+        flags: 0xFF,
+        update_max_ticks: u32::MAX,
+    }));
+    assert!(s.len() <= 56, "status {}", s.len());
+    let h = frame(&Message::Heartbeat { seq: u32::MAX });
+    assert!(h.len() <= 11, "heartbeat {}", h.len());
+}
