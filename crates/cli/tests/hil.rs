@@ -361,3 +361,69 @@ fn f32_sensor_values_and_thresholds_change_no_cycle() {
         }
     }
 }
+
+/// `--port` in real time against the firmware under qemu on a pseudo-terminal (what a USB
+/// serial board looks like to the host): the same cycles as `run`, and the sample period
+/// measured.
+#[test]
+fn hil_on_a_port_in_real_time() {
+    let Some(fw) = firmware() else { return };
+    let mut child = Command::new("qemu-system-arm")
+        .args(["-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "pty"])
+        .args(["-icount", "shift=0", "-kernel"])
+        .arg(&fw)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("qemu-system-arm");
+    let (tx, rx) = channel();
+    for out in [
+        Box::new(child.stdout.take().unwrap()) as Box<dyn Read + Send>,
+        Box::new(child.stderr.take().unwrap()),
+    ] {
+        let tx = tx.clone();
+        std::thread::spawn(move || {
+            use std::io::BufRead;
+            for line in std::io::BufReader::new(out).lines().map_while(|l| l.ok()) {
+                // "char device redirected to /dev/pts/3 (label serial0)"
+                if let Some(p) = line.split_whitespace().find(|w| w.starts_with("/dev/")) {
+                    let _ = tx.send(p.to_string());
+                }
+            }
+        });
+    }
+    let pty = rx.recv_timeout(Duration::from_secs(10)).expect("qemu names its pty");
+    let hil = airloop(&[
+        "hil",
+        "double_bellows",
+        "--mechanism",
+        "iear",
+        "--duration",
+        "3s",
+        "--port",
+        &pty,
+    ]);
+    let _ = child.kill();
+    let _ = child.wait();
+    let run = airloop(&["run", "double_bellows", "--mechanism", "iear", "--duration", "3s"]);
+    assert_eq!(hil["cycles"], run["cycles"]);
+    assert_eq!(hil["samples"], 3001);
+    assert_eq!(hil["board_bad_frames"], 0);
+    let p50 = hil["period_ms"]["p50"].as_f64().unwrap();
+    // Paced at 1 ms; the median period is that unless the host is starved.
+    assert!((p50 - 1.0).abs() < 0.2, "p50 {p50} ms");
+    println!("--port over a pty: sample period {}", hil["period_ms"]);
+}
+
+/// A port that is not there is an error naming it, at once.
+#[test]
+fn a_missing_port_is_named() {
+    let o = Command::new(env!("CARGO_BIN_EXE_airloop"))
+        .args(["hil", "double_bellows", "--port", "/dev/airloop-no-such-port"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("serial port '/dev/airloop-no-such-port'"), "{err}");
+}

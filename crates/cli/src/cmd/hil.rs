@@ -1,4 +1,5 @@
-//! `airloop hil SYSTEM --qemu FIRMWARE.elf`: hardware in the loop (issue 11, docs/hardware.md).
+//! `airloop hil SYSTEM --qemu FIRMWARE.elf | --port PATH`: hardware in the loop (issue 11,
+//! docs/hardware.md).
 //!
 //! The plant is the co-simulation handle in plant-only mode; the controller is the firmware,
 //! under `qemu-system-arm -M mps2-an386` with its UART0 on qemu's stdio, spoken to through
@@ -6,10 +7,13 @@
 //! host sends the plant's pressures, waits for the board's commands, applies them at `t_k` and
 //! steps the plant to `t_(k+1)`, which is the loop `airloop run` runs with the controller
 //! inside. The log is the `--trace` format of `run`, which `airloop analyze` reads.
+//!
+//! `--port` does the same with a board on a serial port, paced in real time (sample k at
+//! wall time k / rate), and reports the sample periods achieved.
 
 use std::io::{Read, Write};
 use std::path::PathBuf;
-use std::process::{Child, ChildStdin, Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, channel};
 use std::time::{Duration, Instant};
 
@@ -30,10 +34,16 @@ Examples:
   airloop hil double_bellows --mechanism iear --duration 60s \\
       --qemu target/firmware/thumbv7em-none-eabihf/release/airloop-firmware --log hil.csv
   airloop analyze hil.csv
+  airloop hil double_bellows --mechanism dido --port /dev/ttyACM0 --log bench-hil.csv
 
 qemu-system-arm runs the firmware on an emulated MPS2-AN386 (Cortex-M4F) with
 `-icount shift=0`, so board time is one instruction per ns and the reported worst-case
 update cost is in instructions (40 per SysTick tick of the 25 MHz clock).";
+
+/// Line rate of a real board's UART (8N1, 10 bits a byte). Lockstep at 1 kHz sends a sample
+/// (≤ 44 bytes) and waits for its answer (≤ 71 bytes): 0.58 ms of the 1 ms period at 2 Mbaud,
+/// 1.25 ms (too slow) at 921 600. A USB CDC port ignores the rate, as does a pseudo-terminal.
+const BAUD: u32 = 2_000_000;
 
 /// SysTick ticks per instruction under `-icount shift=0`: 1 ns per instruction at 25 MHz.
 const INSTRUCTIONS_PER_TICK: u32 = 40;
@@ -54,9 +64,17 @@ pub struct HilArgs {
     pub dp: Option<f64>,
     #[command(flatten)]
     pub settings: RunSettings,
-    /// The firmware ELF to run under qemu-system-arm (mps2-an386)
-    #[arg(long, value_name = "FIRMWARE.elf")]
-    pub qemu: PathBuf,
+    /// The firmware ELF to run under qemu-system-arm (mps2-an386), as fast as it answers
+    #[arg(
+        long,
+        value_name = "FIRMWARE.elf",
+        required_unless_present = "port",
+        conflicts_with = "port"
+    )]
+    pub qemu: Option<PathBuf>,
+    /// A board running the firmware on this serial port (or pseudo-terminal), in real time
+    #[arg(long, value_name = "PATH")]
+    pub port: Option<String>,
     /// Write the measured log (the `run --trace` columns) to FILE.csv or FILE.parquet
     #[arg(long, value_name = "FILE.csv")]
     pub log: Option<PathBuf>,
@@ -67,8 +85,9 @@ pub struct HilArgs {
 
 /// The board on the other end of a byte stream: frames out, decoded frames in.
 struct Link {
-    child: Child,
-    tx: ChildStdin,
+    /// The emulator, when the board is one.
+    child: Option<Child>,
+    tx: Box<dyn Write + Send>,
     rx: Receiver<std::result::Result<Message, FrameError>>,
     timeout: Duration,
     host_bad_frames: u32,
@@ -96,15 +115,34 @@ impl Link {
                 format!("cannot start qemu-system-arm ({e}); install it (Debian: apt-get install qemu-system-arm)")
             })?;
         let tx = child.stdin.take().ok_or_else(|| "qemu: no stdin".to_string())?;
-        let mut out = child.stdout.take().ok_or_else(|| "qemu: no stdout".to_string())?;
+        let out = child.stdout.take().ok_or_else(|| "qemu: no stdout".to_string())?;
+        Ok(Self::over(Some(child), Box::new(tx), Box::new(out), timeout_s))
+    }
+
+    /// A board on a serial port (or a pseudo-terminal), raw, 8N1.
+    fn port(path: &str, timeout_s: f64) -> Result<Self> {
+        let port = serialport::new(path, BAUD)
+            .timeout(Duration::from_millis(100))
+            .open()
+            .map_err(|e| format!("serial port '{path}': {e}"))?;
+        let rx = port.try_clone().map_err(|e| format!("serial port '{path}': {e}"))?;
+        Ok(Self::over(None, Box::new(port), Box::new(rx), timeout_s))
+    }
+
+    fn over(child: Option<Child>, tx: Box<dyn Write + Send>, mut out: Box<dyn Read + Send>, timeout_s: f64) -> Self {
         let (send, rx) = channel();
         std::thread::spawn(move || {
             let mut dec = wire::Decoder::new();
             let mut buf = [0u8; 4096];
-            while let Ok(n) = out.read(&mut buf) {
-                if n == 0 {
-                    break;
-                }
+            loop {
+                let n = match out.read(&mut buf) {
+                    Ok(0) => break,
+                    Ok(n) => n,
+                    // A serial port's read timeout: nothing came, keep listening.
+                    Err(e) if e.kind() == std::io::ErrorKind::TimedOut => continue,
+                    Err(e) if e.kind() == std::io::ErrorKind::Interrupted => continue,
+                    Err(_) => break,
+                };
                 for &b in &buf[..n] {
                     if let Some(r) = dec.push(b)
                         && send.send(r).is_err()
@@ -114,13 +152,13 @@ impl Link {
                 }
             }
         });
-        Ok(Link {
+        Link {
             child,
             tx,
             rx,
             timeout: Duration::from_secs_f64(timeout_s),
             host_bad_frames: 0,
-        })
+        }
     }
 
     fn send(&mut self, msg: &Message) -> Result<()> {
@@ -164,10 +202,13 @@ impl Link {
 
     /// Why the emulator is gone, if it is.
     fn exit_note(&mut self) -> String {
-        match self.child.try_wait() {
+        let Some(child) = self.child.as_mut() else {
+            return String::new();
+        };
+        match child.try_wait() {
             Ok(Some(status)) => {
                 let mut err = String::new();
-                if let Some(e) = self.child.stderr.as_mut() {
+                if let Some(e) = child.stderr.as_mut() {
                     let _ = e.read_to_string(&mut err);
                 }
                 format!(" (qemu exited: {status}; {})", err.trim())
@@ -180,8 +221,10 @@ impl Link {
 impl Drop for Link {
     fn drop(&mut self) {
         // The emulator is ours: stop it, and reap it.
-        let _ = self.child.kill();
-        let _ = self.child.wait();
+        if let Some(child) = self.child.as_mut() {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
     }
 }
 
@@ -196,6 +239,30 @@ struct HilRow {
     failsafes: u32,
     update_max_instructions: u64,
     wall_s: f64,
+    /// Real time only: the sample period achieved, ms.
+    period_ms: Option<Periods>,
+}
+
+#[derive(Serialize, Clone, Copy)]
+struct Periods {
+    p50: f64,
+    p99: f64,
+    max: f64,
+}
+
+/// p50, p99 and max of the periods between successive instants (nearest rank).
+fn period_stats(at: &[Instant]) -> Option<Periods> {
+    let mut d: Vec<f64> = at.windows(2).map(|w| (w[1] - w[0]).as_secs_f64() * 1e3).collect();
+    if d.is_empty() {
+        return None;
+    }
+    d.sort_by(f64::total_cmp);
+    let rank = |q: f64| d[((q * d.len() as f64).ceil() as usize).clamp(1, d.len()) - 1];
+    Some(Periods {
+        p50: rank(0.5),
+        p99: rank(0.99),
+        max: d[d.len() - 1],
+    })
 }
 
 pub fn run(args: &HilArgs, json: bool) -> Result<()> {
@@ -242,7 +309,11 @@ pub fn run(args: &HilArgs, json: bool) -> Result<()> {
     .map_err(|e| format!("system '{}': {e}", system.name))?;
 
     let started = Instant::now();
-    let mut link = Link::qemu(&args.qemu, args.timeout)?;
+    let (mut link, real_time) = match (&args.qemu, &args.port) {
+        (Some(elf), _) => (Link::qemu(elf, args.timeout)?, false),
+        (None, Some(port)) => (Link::port(port, args.timeout)?, true),
+        (None, None) => return Err("give --qemu FIRMWARE.elf or --port PATH".to_string().into()),
+    };
     link.send(&Message::Configure(cfg))?;
     loop {
         match link.recv()? {
@@ -264,8 +335,19 @@ pub fn run(args: &HilArgs, json: bool) -> Result<()> {
     let mut cycle_starts = Vec::new();
     let mut last = None;
     let mut status = None;
+    // Real time: sample k is sent at wall time k / rate after the first; the periods actually
+    // achieved are the loop's jitter.
+    let mut sent_at: Vec<Instant> = Vec::with_capacity(if real_time { n as usize + 1 } else { 0 });
+    let clock0 = Instant::now();
     for k in 0..=n {
         let t = k as f64 / rate_hz;
+        if real_time {
+            let due = clock0 + Duration::from_secs_f64(t);
+            if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            sent_at.push(Instant::now());
+        }
         let sample = wire::Sample::new(k as u32, t, cs.pressures()).ok_or_else(|| {
             format!(
                 "{} sensors; the wire protocol carries {}",
@@ -303,6 +385,7 @@ pub fn run(args: &HilArgs, json: bool) -> Result<()> {
     if let Some(path) = &args.log {
         trace_file::write(path, &trace, net.air.p_atm_pa, &cycle_starts)?;
     }
+    let jitter = period_stats(&sent_at);
     let row = HilRow {
         mechanism: mechanism.as_str().into(),
         cycles: s.cycles as u64,
@@ -313,13 +396,18 @@ pub fn run(args: &HilArgs, json: bool) -> Result<()> {
         failsafes: s.failsafes,
         update_max_instructions: s.update_max_ticks as u64 * INSTRUCTIONS_PER_TICK as u64,
         wall_s: started.elapsed().as_secs_f64(),
+        period_ms: jitter,
     };
     drop(link);
     if json {
         print_json(&args.system, std::slice::from_ref(&row))?;
     } else {
+        let on = match &args.port {
+            Some(p) => format!("on the board at {p}"),
+            None => "under qemu (mps2-an386)".into(),
+        };
         println!(
-            "{} on {} under qemu (mps2-an386): p_high = {} kPa, p_low = {} kPa, {} s, {} cycles",
+            "{} on {} {on}: p_high = {} kPa, p_low = {} kPa, {} s, {} cycles",
             label(&row.mechanism),
             system.name,
             kpa(exp.p_high_pa),
@@ -338,6 +426,14 @@ pub fn run(args: &HilArgs, json: bool) -> Result<()> {
         println!("  fail-safes          {}", row.failsafes);
         println!("  worst update        ~{} instructions", row.update_max_instructions);
         println!("  wall time           {} s", num(row.wall_s, 1));
+        if let Some(p) = row.period_ms {
+            println!(
+                "  sample period       p50 {} ms, p99 {} ms, max {} ms",
+                num(p.p50, 3),
+                num(p.p99, 3),
+                num(p.max, 3)
+            );
+        }
     }
     if let Some(p) = &args.log {
         eprintln!("wrote {}", p.display());
