@@ -100,11 +100,9 @@ impl Link {
         }
         let mut child = Command::new("qemu-system-arm")
             .args(["-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "stdio"])
-            .args(
-                std::env::var("AIRLOOP_QEMU_ARGS")
-                    .map(|a| a.split_whitespace().map(String::from).collect::<Vec<_>>())
-                    .unwrap_or_else(|_| vec!["-icount".into(), "shift=0".into()]),
-            )
+            // One instruction per ns of board time: the update cost in SysTick ticks is then
+            // an instruction count (INSTRUCTIONS_PER_TICK).
+            .args(["-icount", "shift=0"])
             .arg("-kernel")
             .arg(elf)
             .stdin(Stdio::piped())
