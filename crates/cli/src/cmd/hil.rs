@@ -45,7 +45,10 @@ update cost is in instructions (40 per SysTick tick of the 25 MHz clock).";
 /// 1.25 ms (too slow) at 921 600. A USB CDC port ignores the rate, as does a pseudo-terminal.
 const BAUD: u32 = 2_000_000;
 
-/// SysTick ticks per instruction under `-icount shift=0`: 1 ns per instruction at 25 MHz.
+/// How long the host waits for the answer to a configure before sending it again.
+const CONFIGURE_RETRY: Duration = Duration::from_millis(500);
+
+/// Instructions per SysTick tick under `-icount shift=0`: 1 ns per instruction, 40 ns per tick of the 25 MHz clock.
 const INSTRUCTIONS_PER_TICK: u32 = 40;
 
 #[derive(Args, Debug)]
@@ -170,11 +173,24 @@ impl Link {
 
     /// The next good frame; bad ones are counted (a version mismatch is an error).
     fn recv(&mut self) -> Result<Message> {
-        let deadline = Instant::now() + self.timeout;
+        match self.recv_within(self.timeout)? {
+            Some(m) => Ok(m),
+            None => Err(format!(
+                "no answer from the board within {} s{}",
+                self.timeout.as_secs_f64(),
+                self.exit_note()
+            )
+            .into()),
+        }
+    }
+
+    /// The next good frame within `wait`, or `None`.
+    fn recv_within(&mut self, wait: Duration) -> Result<Option<Message>> {
+        let deadline = Instant::now() + wait;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
             match self.rx.recv_timeout(left) {
-                Ok(Ok(m)) => return Ok(m),
+                Ok(Ok(m)) => return Ok(Some(m)),
                 Ok(Err(FrameError::Version { got })) => {
                     return Err(format!(
                         "the board speaks protocol version {got}, this host version {}: flash a matching firmware",
@@ -183,14 +199,7 @@ impl Link {
                     .into());
                 }
                 Ok(Err(_)) => self.host_bad_frames += 1,
-                Err(RecvTimeoutError::Timeout) => {
-                    return Err(format!(
-                        "no answer from the board within {} s{}",
-                        self.timeout.as_secs_f64(),
-                        self.exit_note()
-                    )
-                    .into());
-                }
+                Err(RecvTimeoutError::Timeout) => return Ok(None),
                 Err(RecvTimeoutError::Disconnected) => {
                     return Err(format!("the board's output ended{}", self.exit_note()).into());
                 }
@@ -312,14 +321,30 @@ pub fn run(args: &HilArgs, json: bool) -> Result<()> {
         (None, Some(port)) => (Link::port(port, args.timeout)?, true),
         (None, None) => return Err("give --qemu FIRMWARE.elf or --port PATH".to_string().into()),
     };
-    link.send(&Message::Configure(cfg))?;
-    loop {
-        match link.recv()? {
-            Message::Status(s) if s.flags & wire::flags::CONFIG_REFUSED != 0 => {
-                return Err("the board refused the configuration".to_string().into());
+    // The configure is repeated until the board answers: a board may still be booting when
+    // the port opens (a USB board resets on open; qemu's pseudo-terminal drops what comes
+    // before it notices the other end). A configure is idempotent.
+    let give_up = Instant::now() + link.timeout;
+    'configured: loop {
+        link.send(&Message::Configure(cfg.clone()))?;
+        let retry = Instant::now() + CONFIGURE_RETRY;
+        while Instant::now() < retry {
+            match link.recv_within(retry.saturating_duration_since(Instant::now()))? {
+                Some(Message::Status(s)) if s.flags & wire::flags::CONFIG_REFUSED != 0 => {
+                    return Err("the board refused the configuration".to_string().into());
+                }
+                Some(Message::Status(s)) if s.flags == 0 => break 'configured,
+                Some(_) => {}
+                None => break,
             }
-            Message::Status(s) if s.flags == 0 => break,
-            _ => {}
+        }
+        if Instant::now() >= give_up {
+            return Err(format!(
+                "no answer from the board to the configuration within {} s{}",
+                link.timeout.as_secs_f64(),
+                link.exit_note()
+            )
+            .into());
         }
     }
 
