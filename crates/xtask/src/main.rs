@@ -1,6 +1,9 @@
-//! `cargo xtask test [--python-only]`: the workspace's Rust tests, then the FMU tested under a
-//! real FMI importer, FMPy (issue 9: crates/fmu/tests/python), then the Python package
-//! (issue 10: crates/py/tests, in its own venv `target/py-venv`).
+//! `cargo xtask test [--python-only | --firmware-only]`: the workspace's Rust tests, then the
+//! controller built for microcontrollers and the firmware run under qemu against the plant
+//! (issue 11: firmware/, crates/cli/tests/hil.rs; the targets by `rustup target add`, qemu by
+//! `apt-get` as root), then the FMU tested under a real FMI importer, FMPy (issue 9:
+//! crates/fmu/tests/python), then the Python package (issue 10: crates/py/tests, in its own
+//! venv `target/py-venv`).
 //!
 //! FMPy and pytest go into a virtual environment under `target/fmpy-venv` (pip, from PyPI).
 //! When they cannot be installed (no Python, no network) the FMPy suite is skipped with one
@@ -217,6 +220,123 @@ fn pip(py: &Path, args: &[&str]) -> Result<(), String> {
     Err(format!("pip install {} failed ({})", args.join(" "), last.trim()))
 }
 
+// ---- Firmware (issue 11): the controller on microcontroller targets, the firmware under qemu.
+
+/// The microcontroller targets `airloop-control` must build for: a Cortex-M4F and a RISC-V
+/// MCU (no FPU, no atomics CAS beyond `a`).
+const MCU_TARGETS: [&str; 2] = ["thumbv7em-none-eabihf", "riscv32imac-unknown-none-elf"];
+
+/// `rustup target add` for the MCU targets (idempotent), or why they cannot be had.
+fn mcu_targets() -> Result<(), String> {
+    let out = Command::new("rustup")
+        .args(["target", "add"])
+        .args(MCU_TARGETS)
+        .output()
+        .map_err(|e| format!("rustup not found ({e})"))?;
+    if out.status.success() {
+        return Ok(());
+    }
+    let err = String::from_utf8_lossy(&out.stderr);
+    let last = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+    Err(format!("`rustup target add` refused ({})", last.trim()))
+}
+
+fn ci() -> bool {
+    std::env::var("CI").as_deref() == Ok("true")
+}
+
+/// qemu-system-arm on the PATH, installed with apt-get when running as root; or why not.
+fn qemu() -> Result<(), String> {
+    let present = || {
+        Command::new("qemu-system-arm")
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    if present() {
+        return Ok(());
+    }
+    let root = Command::new("id")
+        .arg("-u")
+        .output()
+        .is_ok_and(|o| o.stdout.trim_ascii() == b"0");
+    if !root {
+        return Err("qemu-system-arm is not installed and this is not root (apt-get install qemu-system-arm)".into());
+    }
+    for args in [&["update", "-qq"][..], &["install", "-y", "-qq", "qemu-system-arm"][..]] {
+        let out = Command::new("apt-get")
+            .args(args)
+            .env("DEBIAN_FRONTEND", "noninteractive")
+            .output()
+            .map_err(|e| format!("apt-get not found ({e})"))?;
+        if !out.status.success() {
+            let err = String::from_utf8_lossy(&out.stderr);
+            let last = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
+            return Err(format!("apt-get {} failed ({})", args.join(" "), last.trim()));
+        }
+    }
+    if present() {
+        Ok(())
+    } else {
+        Err("apt-get installed qemu-system-arm but it does not run".into())
+    }
+}
+
+/// The microcontroller builds of `airloop-control` and `airloop-wire`, the firmware (its own
+/// workspace under firmware/), and the tests that run it under qemu (crates/cli/tests/hil.rs).
+fn firmware_suite() -> Result<(), String> {
+    let started = std::time::Instant::now();
+    if let Err(why) = mcu_targets() {
+        // A refused target install may skip even under CI (the machine's toolchain is not
+        // ours to change); it says why.
+        println!("skipping the microcontroller builds and the firmware tests: {why}");
+        return Ok(());
+    }
+    for target in MCU_TARGETS {
+        run(
+            &format!("cargo build --release -p airloop-control -p airloop-wire --target {target}"),
+            cargo().args([
+                "build",
+                "--release",
+                "-p",
+                "airloop-control",
+                "-p",
+                "airloop-wire",
+                "--target",
+                target,
+            ]),
+        )?;
+    }
+    let fw_dir = root().join("firmware");
+    run(
+        "cargo build --release (firmware/)",
+        cargo()
+            .current_dir(&fw_dir)
+            .args(["build", "--release", "--target-dir"])
+            .arg(root().join("target/firmware")),
+    )?;
+    let elf = root().join("target/firmware/thumbv7em-none-eabihf/release/airloop-firmware");
+    match qemu() {
+        Ok(()) => {}
+        Err(why) if !ci() => {
+            println!("skipping the firmware tests under qemu: {why}");
+            return Ok(());
+        }
+        Err(why) => return Err(format!("the firmware tests cannot run under CI: {why}")),
+    }
+    run(
+        "the firmware tests under qemu",
+        cargo()
+            .args(["test", "--release", "-p", "airloop", "--test", "hil"])
+            .env("AIRLOOP_FIRMWARE", &elf),
+    )?;
+    println!(
+        "firmware suite: {:.0} s (builds and qemu runs)",
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let result = match args.iter().map(String::as_str).collect::<Vec<_>>().as_slice() {
@@ -224,10 +344,12 @@ fn main() -> ExitCode {
             "cargo test --workspace --release",
             cargo().args(["test", "--workspace", "--release"]),
         )
+        .and_then(|()| firmware_suite())
         .and_then(|()| fmpy_suite())
         .and_then(|()| package_suite()),
         ["test", "--python-only"] => fmpy_suite().and_then(|()| package_suite()),
-        _ => Err("usage: cargo xtask test [--python-only]".into()),
+        ["test", "--firmware-only"] => firmware_suite(),
+        _ => Err("usage: cargo xtask test [--python-only | --firmware-only]".into()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
