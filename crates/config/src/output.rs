@@ -600,6 +600,12 @@ pub fn resolved_toml(sys: &System) -> String {
         q(s.tolerances.h_min_s, Dimension::Time),
         s.keep_cycle_times
     );
+    let l = &s.limits;
+    let _ = writeln!(
+        o,
+        "max_steps_per_s = {:?}\nmax_control_samples = {}\nmax_trace_samples = {}",
+        l.max_steps_per_s, l.max_control_samples, l.max_record_samples
+    );
     if let Some(g) = &sys.gait {
         let _ = writeln!(
             o,

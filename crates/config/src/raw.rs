@@ -328,4 +328,8 @@ pub struct RawSimulation {
     pub h_max: Option<S<Q>>,
     pub h_min: Option<S<Q>>,
     pub keep_cycle_times: Option<bool>,
+    /// The engine's work limits (`airloop_engine::Limits`), for a system meant to be this large.
+    pub max_steps_per_s: Option<S<f64>>,
+    pub max_control_samples: Option<S<f64>>,
+    pub max_trace_samples: Option<S<f64>>,
 }

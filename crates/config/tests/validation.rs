@@ -361,3 +361,29 @@ fn a_missing_buffer_outlet_names_the_chamber_entry_and_its_sensor() {
     // Groups play no part in this error, so the message does not bring them up.
     assert!(!e.message.contains("groups"), "{e}");
 }
+
+#[test]
+fn a_file_over_the_engines_step_budget_names_its_key_and_may_raise_the_limit_itself() {
+    // 200 kHz sampling is twice the default budget of steps per simulated second.
+    let (text, line, col) = mutate("sample_rate = \"1 kHz\"", "sample_rate = \"200 kHz\"");
+    let e = error(&text);
+    assert_at(
+        &e,
+        line,
+        col,
+        "simulation.sample_rate",
+        &["200 kHz", "simulation.max_steps_per_s"],
+    );
+    let raised = text.replacen("[simulation]", "[simulation]\nmax_steps_per_s = 1e6", 1);
+    let sys = parse(&raised, "db.toml").unwrap();
+    assert_eq!(sys.simulation.limits.max_steps_per_s, 1e6);
+    // The raised limit survives a round trip through the resolved file.
+    let again = parse(&airloop_config::resolved_toml(&sys), "resolved.toml").unwrap();
+    assert_eq!(again.simulation.limits, sys.simulation.limits);
+    let bad = text.replacen("[simulation]", "[simulation]\nmax_trace_samples = 2.5", 1);
+    let e = error(&bad);
+    assert!(
+        e.path.as_deref() == Some("simulation.max_trace_samples") && e.message.contains("2.5"),
+        "{e}"
+    );
+}

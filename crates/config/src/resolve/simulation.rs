@@ -101,15 +101,61 @@ pub(super) fn simulation(ctx: &Ctx, s: Option<&RawSimulation>) -> R<Options> {
     if let Some(k) = s.keep_cycle_times {
         o.keep_cycle_times = k;
     }
+    // The work limits a file may raise, so that a system meant to be this large loads: the
+    // check below holds the file's own settings to them.
+    let positive = |v: &S<f64>, key: &str, count: bool| -> R<f64> {
+        let x = *v.get_ref();
+        let ok = x.is_finite() && x >= 1.0 && (!count || (x.fract() == 0.0 && x <= 1e18));
+        if ok {
+            Ok(x)
+        } else {
+            let allowed = if count {
+                "a whole number ≥ 1 (at most 1e18)"
+            } else {
+                "a number ≥ 1"
+            };
+            Err(ctx.invalid(
+                v,
+                &format!("simulation.{key}"),
+                format!("{key} = {}: must be {allowed}", Num(x)),
+            ))
+        }
+    };
+    if let Some(v) = &s.max_steps_per_s {
+        o.limits.max_steps_per_s = positive(v, "max_steps_per_s", false)?;
+    }
+    if let Some(v) = &s.max_control_samples {
+        o.limits.max_control_samples = positive(v, "max_control_samples", true)? as u64;
+    }
+    if let Some(v) = &s.max_trace_samples {
+        o.limits.max_record_samples = positive(v, "max_trace_samples", true)? as u64;
+    }
     o.validate().map_err(|e| match &e {
         SimError::Limit(l) => match limit_key(s, &o, l) {
             // The value as written first: the engine's message has it in SI.
-            Some((key, v)) => ctx.invalid(v, &format!("simulation.{key}"), format!("{key} = {}: {e}", text_of(v))),
+            Some((key, v)) => ctx.invalid(
+                v,
+                &format!("simulation.{key}"),
+                format!(
+                    "{key} = {}: {e} (in this file: simulation.{})",
+                    text_of(v),
+                    file_key(l.field)
+                ),
+            ),
             None => ctx.err(ErrorKind::Invalid, At::path("simulation"), e.to_string()),
         },
         _ => ctx.err(ErrorKind::Invalid, At::path("simulation"), e.to_string()),
     })?;
     Ok(o)
+}
+
+/// The `[simulation]` key that raises the engine's limit `field`.
+fn file_key(field: &str) -> &'static str {
+    match field {
+        "limits.max_steps_per_s" => "max_steps_per_s",
+        "limits.max_control_samples" => "max_control_samples",
+        _ => "max_trace_samples",
+    }
 }
 
 /// The `[simulation]` key written that makes the run exceed the engine's limit `l` (by the
