@@ -387,3 +387,19 @@ fn a_file_over_the_engines_step_budget_names_its_key_and_may_raise_the_limit_its
         "{e}"
     );
 }
+
+#[test]
+fn integrator_tolerances_are_refused_at_their_own_key() {
+    for (add, path) in [
+        ("rtol = 0.0", "simulation.rtol"),
+        ("rtol = 1.5", "simulation.rtol"),
+        ("atol = \"0 Pa\"", "simulation.atol"),
+        ("h_min = \"1 s\"", "simulation.h_min"),
+        ("h_max = \"1e-13 s\"", "simulation.h_max"),
+    ] {
+        let text = DB.replacen("[simulation]", &format!("[simulation]\n{add}"), 1);
+        let e = error(&text);
+        assert_eq!(e.path.as_deref(), Some(path), "{add}: {e}");
+        assert!(e.line.is_some(), "{add}: no line in {e}");
+    }
+}

@@ -87,16 +87,44 @@ pub(super) fn simulation(ctx: &Ctx, s: Option<&RawSimulation>) -> R<Options> {
         ));
     }
     if let Some(r) = &s.rtol {
-        o.tolerances.rtol = *r.get_ref();
+        let v = *r.get_ref();
+        if !(v > 0.0 && v < 1.0) {
+            return Err(ctx.invalid(r, "simulation.rtol", format!("rtol = {}: must lie in (0, 1)", Num(v))));
+        }
+        o.tolerances.rtol = v;
     }
     if let Some(a) = &s.atol {
-        o.atol_pa = ctx.si(a, Dimension::PressureDifference, "simulation.atol")?;
+        o.atol_pa = ctx.positive_si(a, Dimension::PressureDifference, "simulation.atol")?;
     }
     if let Some(h) = &s.h_max {
         o.tolerances.h_max_s = ctx.positive_si(h, Dimension::Time, "simulation.h_max")?;
     }
     if let Some(h) = &s.h_min {
         o.tolerances.h_min_s = ctx.positive_si(h, Dimension::Time, "simulation.h_min")?;
+    }
+    if o.tolerances.h_min_s >= o.tolerances.h_max_s {
+        // Named by the key the file wrote (both, or the one it changed from its default).
+        let (key, v) = match (&s.h_min, &s.h_max) {
+            (Some(h), _) => ("h_min", h),
+            (None, Some(h)) => ("h_max", h),
+            // The defaults are ordered; should they ever not be, say so rather than panic.
+            (None, None) => {
+                return Err(ctx.err(
+                    ErrorKind::Invalid,
+                    At::path("simulation"),
+                    "the default h_min is not below the default h_max",
+                ));
+            }
+        };
+        return Err(ctx.invalid(
+            v,
+            &format!("simulation.{key}"),
+            format!(
+                "h_min = {} s must be below h_max = {} s",
+                Num(o.tolerances.h_min_s),
+                Num(o.tolerances.h_max_s)
+            ),
+        ));
     }
     if let Some(k) = s.keep_cycle_times {
         o.keep_cycle_times = k;
