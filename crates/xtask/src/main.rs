@@ -23,6 +23,15 @@ fn cargo() -> Command {
     c
 }
 
+/// The binary and the FMU library as the workspace's test run builds them: the same feature
+/// set, so after `cargo test --workspace --release` this rebuilds nothing (`-p airloop` alone
+/// would unify other features and recompile the binary's dependencies).
+fn workspace_build() -> Command {
+    let mut c = cargo();
+    c.args(["test", "--workspace", "--release", "--no-run", "--quiet"]);
+    c
+}
+
 fn run(what: &str, c: &mut Command) -> Result<(), String> {
     let status = c.status().map_err(|e| format!("{what}: cannot start: {e}"))?;
     if status.success() {
@@ -81,10 +90,7 @@ fn python_env(venv: &Path) -> Result<PathBuf, String> {
 }
 
 fn fmpy_suite() -> Result<(), String> {
-    run(
-        "cargo build --release -p airloop -p airloop-fmu",
-        cargo().args(["build", "--release", "-p", "airloop", "-p", "airloop-fmu"]),
-    )?;
+    run("cargo test --workspace --release --no-run", &mut workspace_build())?;
     // Where cargo builds: CARGO_TARGET_DIR (relative to the workspace) or target/.
     let target = std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root().join("target"), |d| root().join(d));
     let py = match python_env(&target.join("fmpy-venv")) {
@@ -127,16 +133,14 @@ const PACKAGE_SUITE_DEPS: &[&str] = &[
     "gymnasium",
     "matplotlib",
     "dask[distributed]",
+    "polars",
 ];
 
 /// The Python package (issue 10: crates/py): `pip install ./crates/py` into a venv under
 /// `target/py-venv`, then its pytest suite against the installed package. Skipped with one
 /// line when pip cannot install (no Python, no network), unless `CI=true`.
 fn package_suite() -> Result<(), String> {
-    run(
-        "cargo build --release -p airloop",
-        cargo().args(["build", "--release", "-p", "airloop"]),
-    )?;
+    run("cargo test --workspace --release --no-run", &mut workspace_build())?;
     let target = root().join("target");
     let venv = target.join("py-venv");
     let skip_or_fail = |why: String| {
@@ -154,7 +158,7 @@ fn package_suite() -> Result<(), String> {
     let have = Command::new(&py)
         .args([
             "-c",
-            "import maturin, numpy, pandas, pyarrow, pytest, gymnasium, matplotlib, distributed",
+            "import maturin, numpy, pandas, pyarrow, pytest, gymnasium, matplotlib, distributed, polars",
         ])
         .output()
         .is_ok_and(|o| o.status.success());
@@ -327,7 +331,8 @@ fn firmware_suite() -> Result<(), String> {
     run(
         "the firmware tests under qemu",
         cargo()
-            .args(["test", "--release", "-p", "airloop", "--test", "hil"])
+            // `--workspace`: the features of the main test run, so nothing is rebuilt.
+            .args(["test", "--workspace", "--release", "--test", "hil"])
             .env("AIRLOOP_FIRMWARE", &elf),
     )?;
     println!(
