@@ -15,8 +15,8 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use cmd::{
-    AnalyzeArgs, CalibrateArgs, CompareArgs, DesignArgs, FitArgs, FmuArgs, HilArgs, RigArgs, RunArgs, ShowArgs,
-    StatsArgs, SweepArgs,
+    AnalyzeArgs, CalibrateArgs, CompareArgs, DesignArgs, FitArgs, FmuArgs, HilArgs, MergeArgs, RigArgs, RunArgs,
+    ShowArgs, StatsArgs, SweepArgs,
 };
 
 const EXAMPLES: &str = "\
@@ -55,6 +55,8 @@ enum Command {
     Run(RunArgs),
     /// Run a grid of working points in parallel; write a CSV and plots of f and e against p_high.
     Sweep(SweepArgs),
+    /// Join the Parquet shards of `sweep --shard I/N` into the whole grid's table (CSV or Parquet).
+    Merge(MergeArgs),
     /// Indicators (f, p_tank, P, e) of a measured log in CSV, or of a run's trace (CSV, Parquet).
     Analyze(AnalyzeArgs),
     /// Repeat statistics (means, sample standard deviations, σ_e) per group of a results CSV.
@@ -148,6 +150,7 @@ fn main() -> ExitCode {
         Some(Command::Compare(a)) => cmd::compare::run(&a, json),
         Some(Command::Run(a)) => cmd::run::run(&a, json),
         Some(Command::Sweep(a)) => cmd::sweep::run(&a, json),
+        Some(Command::Merge(a)) => cmd::merge::run(&a),
         Some(Command::Analyze(a)) => cmd::analyze::run(&a, json),
         Some(Command::Stats(a)) => cmd::analyze::stats(&a, json),
         Some(Command::Design(a)) => cmd::design::run(&a, json),

@@ -76,6 +76,43 @@ impl SweepGrid {
     }
 }
 
+impl SweepGrid {
+    /// Which runs of a grid slice `index` of `count` holds (1-based, as `--shard I/N` and a Slurm
+    /// array number them): every `count`-th run of the grid's order starting at `index − 1`, so
+    /// that each slice gets a like mix of mechanisms and pressures (and cost), the slices never
+    /// overlap and together hold every run. `Err` says which of the two numbers is wrong.
+    pub fn shard_runs(runs: usize, index: usize, count: usize) -> Result<Vec<usize>, String> {
+        if count == 0 {
+            return Err(format!("the shard count N = {count} must be at least 1"));
+        }
+        if index == 0 || index > count {
+            return Err(format!(
+                "the shard number I = {index} must be between 1 and N = {count} (shards are numbered from 1)"
+            ));
+        }
+        Ok((index - 1..runs).step_by(count).collect())
+    }
+
+    /// Runs the experiments of the grid at positions `runs` (grid order, as [`SweepGrid::shard_runs`]
+    /// gives them) in parallel on the current rayon pool; results in the order of `runs`.
+    pub fn sweep_runs(
+        &self,
+        system: &System,
+        base: &Experiment,
+        runs: &[usize],
+        progress: &(dyn Fn() + Sync),
+    ) -> Vec<Result<ResultRow, LabError>> {
+        let all = self.experiments(base);
+        runs.par_iter()
+            .map(|&i| {
+                let r = run(system, &all[i]).map(|r| r.row);
+                progress();
+                r
+            })
+            .collect()
+    }
+}
+
 /// Runs the grid in parallel on the current rayon pool; `progress` is called once per run
 /// finished. Results keep the grid's order.
 pub fn sweep(
@@ -97,6 +134,23 @@ pub fn sweep(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn shards_partition_the_grid_and_bad_numbers_are_refused() {
+        for runs in [0, 1, 7, 9, 10] {
+            for count in 1..=4 {
+                let mut all: Vec<usize> = (1..=count)
+                    .flat_map(|i| SweepGrid::shard_runs(runs, i, count).unwrap())
+                    .collect();
+                all.sort_unstable();
+                assert_eq!(all, (0..runs).collect::<Vec<_>>(), "{runs} runs in {count} shards");
+            }
+        }
+        assert_eq!(SweepGrid::shard_runs(7, 2, 3).unwrap(), vec![1, 4]);
+        assert!(SweepGrid::shard_runs(7, 0, 3).unwrap_err().contains("I = 0"));
+        assert!(SweepGrid::shard_runs(7, 4, 3).unwrap_err().contains("I = 4"));
+        assert!(SweepGrid::shard_runs(7, 1, 0).unwrap_err().contains("N = 0"));
+    }
 
     #[test]
     fn the_run_count_is_the_length_of_the_grid_and_overflow_is_none() {
