@@ -190,3 +190,36 @@ fn merge_refuses_missing_overlapping_and_foreign_shards_naming_the_file() {
     );
     assert!(!d.join("m.csv").exists());
 }
+
+#[test]
+fn more_tasks_than_runs_leave_empty_slices_that_merge_to_the_whole_table() {
+    let d = scratch("shards", "empty");
+    let grid = [
+        "sweep",
+        "double_bellows",
+        "--p-high",
+        "60kPa,80kPa",
+        "--mechanism",
+        "dido",
+        "--duration",
+        "5s",
+    ];
+    let with = |extra: &[&str]| {
+        let mut a: Vec<&str> = grid.to_vec();
+        a.extend_from_slice(extra);
+        ok(airloop_env(&d, &a, &[]))
+    };
+    with(&["--no-plots", "--out", "whole.csv"]);
+    for i in 1..=3 {
+        with(&["--shard", &format!("{i}/3"), "--out", &format!("s{i}.parquet")]);
+    }
+    ok(airloop_env(
+        &d,
+        &["merge", "s1.parquet", "s2.parquet", "s3.parquet", "-o", "all.csv"],
+        &[],
+    ));
+    assert_eq!(
+        std::fs::read_to_string(d.join("all.csv")).unwrap(),
+        std::fs::read_to_string(d.join("whole.csv")).unwrap()
+    );
+}
