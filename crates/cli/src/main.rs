@@ -15,8 +15,8 @@ use std::process::ExitCode;
 use clap::{CommandFactory, FromArgMatches, Parser, Subcommand};
 
 use cmd::{
-    AnalyzeArgs, CalibrateArgs, CompareArgs, DesignArgs, FitArgs, FmuArgs, HilArgs, RigArgs, RunArgs, ShowArgs,
-    StatsArgs, SweepArgs,
+    AnalyzeArgs, CalibrateArgs, CompareArgs, DesignArgs, DriveArgs, EmulatorArgs, FitArgs, FmuArgs, HilArgs, RigArgs,
+    RunArgs, ShowArgs, StatsArgs, SweepArgs,
 };
 
 const EXAMPLES: &str = "\
@@ -75,6 +75,11 @@ enum Command {
     Fmu(FmuArgs),
     /// Hardware in the loop: the plant in lockstep with the controller firmware under qemu.
     Hil(HilArgs),
+    /// Drive a board that cannot run the controller: the host runs it against the board's pressures.
+    Drive(DriveArgs),
+    /// A simulated board for `drive` on a pseudo-terminal (for tests).
+    #[command(hide = true)]
+    BoardEmulator(EmulatorArgs),
 }
 
 /// Value names of the options that take a quantity or a number. A value of theirs may start
@@ -158,6 +163,8 @@ fn main() -> ExitCode {
         Some(Command::Calibrate(a)) => cmd::calibrate::run(&a, json),
         Some(Command::Fmu(a)) => cmd::fmu::run(&a, json),
         Some(Command::Hil(a)) => cmd::hil::run(&a, json),
+        Some(Command::Drive(a)) => cmd::drive::run(&a, json),
+        Some(Command::BoardEmulator(a)) => cmd::drive::emulate(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

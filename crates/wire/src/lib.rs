@@ -294,8 +294,14 @@ impl core::fmt::Display for FrameError {
 /// Encodes `msg` as one frame (ending in `0x00`) into `out`; returns its length, or `None` if
 /// `out` is too small (a buffer of [`MAX_FRAME`] always fits).
 pub fn encode(msg: &Message, out: &mut [u8]) -> Option<usize> {
+    encode_as(VERSION, msg, out)
+}
+
+/// [`encode`] with another version byte: what a peer on another protocol version sends
+/// (`airloop board-emulator --fault version` uses it to test the host's version check).
+pub fn encode_as(version: u8, msg: &Message, out: &mut [u8]) -> Option<usize> {
     let mut body = [0u8; MAX_BODY];
-    body[0] = VERSION;
+    body[0] = version;
     let n = postcard::to_slice(msg, &mut body[1..MAX_BODY - 2]).ok()?.len() + 1;
     let crc = CRC.checksum(&body[..n]);
     body[n..n + 2].copy_from_slice(&crc.to_le_bytes());

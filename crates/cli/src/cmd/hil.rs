@@ -87,13 +87,13 @@ pub struct HilArgs {
 }
 
 /// The board on the other end of a byte stream: frames out, decoded frames in.
-struct Link {
+pub(super) struct Link {
     /// The emulator, when the board is one.
     child: Option<Child>,
     tx: Box<dyn Write + Send>,
     rx: Receiver<std::result::Result<Message, FrameError>>,
-    timeout: Duration,
-    host_bad_frames: u32,
+    pub(super) timeout: Duration,
+    pub(super) host_bad_frames: u32,
 }
 
 impl Link {
@@ -121,7 +121,7 @@ impl Link {
     }
 
     /// A board on a serial port (or a pseudo-terminal), raw, 8N1.
-    fn port(path: &str, timeout_s: f64) -> Result<Self> {
+    pub(super) fn port(path: &str, timeout_s: f64) -> Result<Self> {
         let port = serialport::new(path, BAUD)
             .timeout(Duration::from_millis(100))
             .open()
@@ -130,7 +130,12 @@ impl Link {
         Ok(Self::over(None, Box::new(port), Box::new(rx), timeout_s))
     }
 
-    fn over(child: Option<Child>, tx: Box<dyn Write + Send>, mut out: Box<dyn Read + Send>, timeout_s: f64) -> Self {
+    pub(super) fn over(
+        child: Option<Child>,
+        tx: Box<dyn Write + Send>,
+        mut out: Box<dyn Read + Send>,
+        timeout_s: f64,
+    ) -> Self {
         let (send, rx) = channel();
         std::thread::spawn(move || {
             let mut dec = wire::Decoder::new();
@@ -162,7 +167,7 @@ impl Link {
         }
     }
 
-    fn send(&mut self, msg: &Message) -> Result<()> {
+    pub(super) fn send(&mut self, msg: &Message) -> Result<()> {
         let mut out = [0u8; wire::MAX_FRAME];
         let n = wire::encode(msg, &mut out).ok_or_else(|| "a message does not fit a frame".to_string())?;
         self.tx
@@ -185,7 +190,7 @@ impl Link {
     }
 
     /// The next good frame within `wait`, or `None`.
-    fn recv_within(&mut self, wait: Duration) -> Result<Option<Message>> {
+    pub(super) fn recv_within(&mut self, wait: Duration) -> Result<Option<Message>> {
         let deadline = Instant::now() + wait;
         loop {
             let left = deadline.saturating_duration_since(Instant::now());
