@@ -64,11 +64,13 @@ fn json(args: &[&str]) -> Value {
 /// 4 s of IEAR on the Double Bellows driven in real time: the log `drive` writes is a
 /// measured log `analyze` reads, with cycles, and its f is that of `airloop run` within 10 %.
 ///
-/// Why 10 %: the emulated board applies a command when it arrives, so on a loaded machine an
-/// answer later than the next sample acts one sample (1 ms) late, and a stretch of samples can
-/// come late; a cycle is ~830 ms, so even tens of late samples per cycle move f by a few
-/// percent, while a wrong controller (another mechanism, thresholds, valve order, a swapped
-/// sensor) moves it by far more or stops the cycling. Unloaded, f agrees to ~0.1 %.
+/// Why 10 %: the emulated board waits up to 50 ms for the answer to each sample before it
+/// steps on with the commands it has, so only an answer later than that (a process descheduled
+/// on a loaded machine) applies a command a sample late; that shifts one threshold crossing by
+/// 1 ms in an ~830 ms cycle, and even tens of such samples move f by a few percent, while a
+/// wrong controller (another mechanism, thresholds, valve order, a swapped sensor) moves it by
+/// far more or stops the cycling. Measured: f equal to `run`'s to all digits, alone and beside
+/// three busy loops on the 2-core development machine.
 /// The port is also busy while `drive` holds it: a second `drive` is refused at once.
 #[test]
 fn drive_the_emulated_board_in_real_time() {

@@ -385,6 +385,9 @@ pub struct EmulatorArgs {
 /// firmware's heartbeat rule), and after which it gives up on the host altogether.
 const EMU_FAILSAFE: Duration = Duration::from_millis(500);
 const EMU_GIVE_UP: Duration = Duration::from_secs(30);
+/// Longest wait of the emulator for the answer to a sample before it steps on with the
+/// commands it has.
+const EMU_ANSWER_WAIT: Duration = Duration::from_millis(50);
 /// Longest emulated run, s of board time.
 const EMU_MAX_S: f64 = 600.0;
 
@@ -462,10 +465,10 @@ pub fn emulate(args: &EmulatorArgs) -> Result<()> {
         }
         let sample = wire::Sample::new(k as u32, t, &p).ok_or_else(|| "too many sensors".to_string())?;
         send(&Message::Sample(sample))?;
-        // The answer to this sample holds from t; one that comes after the next sample is due
-        // holds from the next (a real board applies the latest commands it has).
-        let next = clock0 + Duration::from_secs_f64((k + 1) as f64 / rate_hz);
-        let until = next.max(Instant::now() + Duration::from_micros(500));
+        // The answer to this sample holds from t. A real board applies the latest commands it
+        // has at its next sample; the emulator waits for this one (up to EMU_ANSWER_WAIT), so
+        // that load on a test machine delays the run instead of changing it.
+        let until = Instant::now() + EMU_ANSWER_WAIT;
         loop {
             match link.recv_within(until.saturating_duration_since(Instant::now())) {
                 Ok(Some(m)) => {
