@@ -104,6 +104,7 @@ pub mod error;
 pub mod gait;
 pub mod indicators;
 pub mod log_csv;
+pub mod measured;
 pub mod num;
 pub mod record;
 mod series;
@@ -120,6 +121,7 @@ pub use log_csv::{
     DEFAULT_MAX_LOG_BYTES, LogCsvOptions, LogInput, MeasuredLog, log_from_columns, open_log_file, read_log_csv,
     read_log_csv_path,
 };
+pub use measured::{DEFAULT_VALVE_POWER_W, MeasuredError, MeasuredOptions, MeasuredRow, analyze_measured};
 pub use num::{Num, eng};
 pub use record::{CycleSource, GapRule, Record, RecordBuilder, mark_first_samples};
 pub use speed::{speed_indicator_m3_per_s, working_volume_m3};

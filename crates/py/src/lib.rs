@@ -1186,14 +1186,9 @@ fn gauge_pa(py: Python<'_>, text: &str, p_atm_pa: f64) -> PyResult<f64> {
 // ---------------------------------------------------------------------------------------------
 // Measured logs
 
-/// The CLI's default valve power when none is given and the log has no power column, W
-/// (cli `analyze`).
-const DEFAULT_VALVE_POWER_W: f64 = 2.0;
-/// The paper's indicator window, s.
-const BASE_WINDOW_S: f64 = 20.0;
-
-/// The indicators of a measured log, as `airloop analyze --json` computes them (the CLI's
-/// choices of window, valve power and pump power, cli/src/cmd/analyze.rs).
+/// The indicators of a measured log, as `airloop analyze --json` computes them: the choices
+/// of window, valve power and pump power are `airloop_analysis::analyze_measured`'s; only the
+/// messages name Python's keywords.
 fn analyze_log(
     py: Python<'_>,
     log: airloop_analysis::MeasuredLog,
@@ -1201,72 +1196,29 @@ fn analyze_log(
     pump_power_w: Option<f64>,
     window_s: Option<f64>,
 ) -> PyResult<String> {
-    use airloop_analysis::{
-        CycleSource, IndicatorConfig, PumpPower, SteadyConfig, ValvePower, analyze, default_window_s,
-    };
+    use airloop_analysis::{MeasuredError, MeasuredOptions, MeasuredRow, analyze_measured};
     let bad = |py: Python<'_>, path: &str, m: String| config_error(py, Some(path), &m, format!("log: {m}"));
-    let record = &log.record;
-    let window_s = match window_s {
-        Some(w) if w > 0.0 && w.is_finite() => w,
-        Some(w) => return Err(bad(py, "window", format!("window {w} s must be positive"))),
-        None => {
-            let starts = record
-                .cycle_starts(&CycleSource::Auto)
-                .map_err(|e| bad(py, "log", e.to_string()))?;
-            let t = record.t_s();
-            default_window_s(BASE_WINDOW_S, t[t.len() - 1] - t[0], &starts)
-        }
+    let options = MeasuredOptions {
+        valve_power_w,
+        pump_power_w,
+        window_s,
     };
-    let config = IndicatorConfig {
-        steady: SteadyConfig {
-            window_s,
-            ..SteadyConfig::default()
-        },
-        valve_power: if valve_power_w.is_some() {
-            ValvePower::PerValve
-        } else {
-            ValvePower::Auto
-        },
-        ..IndicatorConfig::new(valve_power_w.unwrap_or(DEFAULT_VALVE_POWER_W))
-    };
-    let constant = pump_power_w.unwrap_or(0.0);
-    let curve = move |_p: f64| constant;
-    let pump = if record.pump_power_w().is_some() && pump_power_w.is_none() {
-        PumpPower::Measured
-    } else if pump_power_w.is_some() {
-        if record.pump_on().is_none() {
-            return Err(bad(
-                py,
-                "pump_power",
-                "pump_power needs a `pump` column (0/1) saying when the pump runs".into(),
-            ));
-        }
-        PumpPower::StateTimesCurve(&curve)
-    } else {
-        return Err(bad(
+    let a = analyze_measured(&log.record, &options).map_err(|e| match e {
+        MeasuredError::Window(w) => bad(py, "window", format!("window {w} s must be positive")),
+        MeasuredError::PumpPowerNeedsPumpColumn => bad(
+            py,
+            "pump_power",
+            "pump_power needs a `pump` column (0/1) saying when the pump runs".into(),
+        ),
+        MeasuredError::NoPumpPower => bad(
             py,
             "pump_power",
             "the log has no pump_power_w column: give pump_power (W, drawn while the `pump` column is 1)".into(),
-        ));
-    };
-    let a = analyze(record, &config, pump).map_err(|e| bad(py, "log", e.to_string()))?;
-    let i = a.indicators();
-    let reasons: Vec<String> = a.reasons().iter().map(|r| r.to_string()).collect();
-    let row = serde_json::json!({
-        "steady": a.is_steady(),
-        "frequency_hz": i.frequency_hz,
-        "tank_pressure_kpa": i.tank_pressure_gauge_kpa,
-        "valves_on_avg": i.energized_valves_mean,
-        "valve_power_w": i.valve_power_w,
-        "pump_power_w": i.pump_power_w,
-        "power_w": i.system_power_w,
-        "energy_mwh_per_cycle": i.energy_mwh_per_cycle,
-        "cycles": i.window.cycles,
-        "window_start_s": i.window.start_s,
-        "window_end_s": i.window.end_s,
-        "note": (!reasons.is_empty()).then(|| format!("not steady: {}", reasons.join("; "))),
-        "ignored_columns": log.ignored_columns,
-    });
+        ),
+        MeasuredError::Log(e) => bad(py, "log", e.to_string()),
+    })?;
+    let mut row = serde_json::to_value(MeasuredRow::from(&a)).map_err(|e| bad(py, "log", e.to_string()))?;
+    row["ignored_columns"] = log.ignored_columns.into();
     Ok(row.to_string())
 }
 

@@ -3,21 +3,14 @@
 use std::path::PathBuf;
 
 use airloop_analysis::{
-    AnalysisError, CycleSource, DEFAULT_MAX_LOG_BYTES, GroupBy, GroupStats, IndicatorConfig, LogCsvOptions, PumpPower,
-    SteadyConfig, ValvePower, analyze, default_window_s, read_log_csv_path, read_results_csv_path,
+    AnalysisError, DEFAULT_MAX_LOG_BYTES, GroupBy, GroupStats, LogCsvOptions, MeasuredError, MeasuredOptions,
+    MeasuredRow, analyze_measured, read_log_csv_path, read_results_csv_path,
 };
 use clap::Args;
 use serde::Serialize;
 
 use super::Result;
 use crate::units::{self, table_num as num};
-
-/// Valve power assumed for a log that neither has a `valves_power_w` column nor gets `--valve-power`.
-const DEFAULT_VALVE_POWER_W: f64 = 2.0;
-
-/// The window when `--window` is not given: the paper's 20 s, widened for slow actuators by
-/// the rule `run` uses, so that a trace analysed gives the run's indicators.
-const BASE_WINDOW_S: f64 = 20.0;
 
 const ANALYZE_EXAMPLES: &str = "\
 Examples:
@@ -68,23 +61,13 @@ fn log_error(path: &std::path::Path, e: AnalysisError) -> super::CliError {
     format!("log '{}': {e}{hint}", path.display()).into()
 }
 
-/// The RESULT of a measured log: the simulated row's fields that a log can give.
+/// The RESULT of a measured log: the simulated row's fields that a log can give, and the
+/// mechanism the user says it was measured under.
 #[derive(Serialize)]
 struct LogRow {
     mechanism: Option<String>,
-    steady: bool,
-    frequency_hz: f64,
-    tank_pressure_kpa: f64,
-    valves_on_avg: f64,
-    valve_power_w: f64,
-    pump_power_w: f64,
-    power_w: f64,
-    energy_mwh_per_cycle: f64,
-    /// Whole cycles in the window.
-    cycles: usize,
-    window_start_s: f64,
-    window_end_s: f64,
-    note: Option<String>,
+    #[serde(flatten)]
+    row: MeasuredRow,
 }
 
 pub fn run(args: &AnalyzeArgs, json: bool) -> Result<()> {
@@ -102,65 +85,29 @@ pub fn run(args: &AnalyzeArgs, json: bool) -> Result<()> {
         eprintln!("ignored columns: {}", log.ignored_columns.join(", "));
     }
     let record = &log.record;
-    let window_s = match args.window {
-        Some(w) => w,
-        None => {
-            let starts = record
-                .cycle_starts(&CycleSource::Auto)
-                .map_err(|e| log_error(&args.log, e))?;
-            let t = record.t_s();
-            default_window_s(BASE_WINDOW_S, t[t.len() - 1] - t[0], &starts)
-        }
+    let options = MeasuredOptions {
+        valve_power_w: args.valve_power,
+        pump_power_w: args.pump_power,
+        window_s: args.window,
     };
-    let config = IndicatorConfig {
-        steady: SteadyConfig {
-            window_s,
-            ..SteadyConfig::default()
-        },
-        valve_power: if args.valve_power.is_some() {
-            ValvePower::PerValve
-        } else {
-            ValvePower::Auto
-        },
-        ..IndicatorConfig::new(args.valve_power.unwrap_or(DEFAULT_VALVE_POWER_W))
-    };
-    let constant_pump = args.pump_power.unwrap_or(0.0);
-    let curve = move |_p: f64| constant_pump;
-    let pump = if record.pump_power_w().is_some() && args.pump_power.is_none() {
-        PumpPower::Measured
-    } else if args.pump_power.is_some() {
-        if record.pump_on().is_none() {
-            return Err(format!(
-                "log '{}': --pump-power needs a `pump` column (0/1) saying when the pump runs",
-                args.log.display()
-            )
-            .into());
-        }
-        PumpPower::StateTimesCurve(&curve)
-    } else {
-        return Err(format!(
+    let a = analyze_measured(record, &options).map_err(|e| match e {
+        MeasuredError::Log(e) => log_error(&args.log, e),
+        MeasuredError::Window(_) => format!("--window: {e}").into(),
+        MeasuredError::PumpPowerNeedsPumpColumn => format!(
+            "log '{}': --pump-power needs a `pump` column (0/1) saying when the pump runs",
+            args.log.display()
+        )
+        .into(),
+        MeasuredError::NoPumpPower => format!(
             "log '{}' has no pump_power_w column: give --pump-power W (drawn while the `pump` column is 1)",
             args.log.display()
         )
-        .into());
-    };
-    let a = analyze(record, &config, pump).map_err(|e| log_error(&args.log, e))?;
+        .into(),
+    })?;
     let i = a.indicators();
-    let reasons: Vec<String> = a.reasons().iter().map(|r| r.to_string()).collect();
     let row = LogRow {
         mechanism: args.mechanism.clone(),
-        steady: a.is_steady(),
-        frequency_hz: i.frequency_hz,
-        tank_pressure_kpa: i.tank_pressure_gauge_kpa,
-        valves_on_avg: i.energized_valves_mean,
-        valve_power_w: i.valve_power_w,
-        pump_power_w: i.pump_power_w,
-        power_w: i.system_power_w,
-        energy_mwh_per_cycle: i.energy_mwh_per_cycle,
-        cycles: i.window.cycles,
-        window_start_s: i.window.start_s,
-        window_end_s: i.window.end_s,
-        note: (!reasons.is_empty()).then(|| format!("not steady: {}", reasons.join("; "))),
+        row: MeasuredRow::from(&a),
     };
     let name = args.log.display().to_string();
     if json {
@@ -168,23 +115,32 @@ pub fn run(args: &AnalyzeArgs, json: bool) -> Result<()> {
     }
     println!(
         "{name}: {} cycles in {:.3} … {:.3} s ({})",
-        row.cycles,
-        row.window_start_s,
-        row.window_end_s,
-        if row.steady { "steady" } else { "NOT steady" }
+        row.row.cycles,
+        row.row.window_start_s,
+        row.row.window_end_s,
+        if row.row.steady { "steady" } else { "NOT steady" }
     );
-    println!("  frequency f         {} Hz", num(row.frequency_hz, 3));
-    println!("  tank pressure       {} kPa (gauge)", num(row.tank_pressure_kpa, 1));
-    println!("  valves on (mean N)  {}", num(row.valves_on_avg, 3));
+    println!("  frequency f         {} Hz", num(row.row.frequency_hz, 3));
+    println!(
+        "  tank pressure       {} kPa (gauge)",
+        num(row.row.tank_pressure_kpa, 1)
+    );
+    println!("  valves on (mean N)  {}", num(row.row.valves_on_avg, 3));
     let per_valve = match (args.valve_power, record.valve_power_w()) {
         (None, Some(_)) => "from the valves_power_w column".to_string(),
         _ => format!("{} W per valve", units::eng(i.power_per_valve_w)),
     };
-    println!("  valve power         {} W ({per_valve})", num(row.valve_power_w, 2));
-    println!("  pump power          {} W", num(row.pump_power_w, 2));
-    println!("  system power P      {} W", num(row.power_w, 2));
-    println!("  energy per cycle e  {} mWh/cycle", num(row.energy_mwh_per_cycle, 2));
-    if let Some(n) = &row.note {
+    println!(
+        "  valve power         {} W ({per_valve})",
+        num(row.row.valve_power_w, 2)
+    );
+    println!("  pump power          {} W", num(row.row.pump_power_w, 2));
+    println!("  system power P      {} W", num(row.row.power_w, 2));
+    println!(
+        "  energy per cycle e  {} mWh/cycle",
+        num(row.row.energy_mwh_per_cycle, 2)
+    );
+    if let Some(n) = &row.row.note {
         println!("  note: {n}");
     }
     Ok(())
