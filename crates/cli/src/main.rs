@@ -209,6 +209,8 @@ mod tests {
             .try_get_matches_from(["airloop", "run", "double_bellows", "--p-high", "-5kPa"])
             .expect("a negative pressure is a value");
         let cli = Cli::from_arg_matches(&m).unwrap();
-        assert!(matches!(cli.command, Some(Command::Run(ref a)) if a.p_high == Some(units::Pressure::Gauge(-5000.0))));
+        assert!(
+            matches!(cli.command, Some(Command::Run(ref a)) if a.thresholds.p_high == Some(units::Pressure::Gauge(-5000.0)))
+        );
     }
 }

@@ -6,13 +6,14 @@ use airloop_control::Mechanism;
 use airloop_lab::{RunResult, compare};
 use clap::Args;
 
+use super::run::ThresholdArgs;
 use super::{
     Given, PlotFormat, Result, RunSettings, change_pct, check_experiment, checked_mechanisms, experiment_of,
     lab_message, label, num, parse_mechanism, print_json,
 };
 use crate::figures::write_run_plots;
 use crate::systems::{self, DEFAULT_SYSTEM};
-use crate::units::{self, kpa};
+use crate::units::kpa;
 use airloop_config::Program;
 use airloop_lab::{Experiment, ResultRow};
 
@@ -34,12 +35,8 @@ pub struct CompareArgs {
     /// Mechanisms, comma-separated: dido, iear, eear, iear+eear [default: all the system supports; a system with its own phase list runs that list only]
     #[arg(long, value_delimiter = ',', value_parser = parse_mechanism)]
     pub mechanism: Vec<Mechanism>,
-    /// Inflation threshold p_high, gauge (Pa, kPa, bar), or absolute with `abs` [default: the system's]
-    #[arg(long, value_name = "P", value_parser = units::pressure)]
-    pub p_high: Option<units::Pressure>,
-    /// IEAR recirculation stops when the chambers differ by Δp (Pa, kPa, bar) [default: the system's]
-    #[arg(long, value_name = "P", value_parser = units::pressure_difference_pa)]
-    pub dp: Option<f64>,
+    #[command(flatten)]
+    pub thresholds: ThresholdArgs,
     #[command(flatten)]
     pub settings: RunSettings,
     /// Folder the plots are written to [default: airloop-out]
@@ -67,12 +64,18 @@ pub fn run(args: &CompareArgs, json: bool) -> Result<()> {
         Some(m) => Program::Template(*m),
         None => Program::Custom,
     };
-    let mut base = experiment_of(&system, first, args.p_high, args.dp, &args.settings)?;
+    let mut base = experiment_of(
+        &system,
+        first,
+        args.thresholds.p_high,
+        args.thresholds.dp,
+        &args.settings,
+    )?;
     base.full_trace = !args.no_plots;
     let given = Given {
-        p_high: args.p_high.is_some(),
+        p_high: args.thresholds.p_high.is_some(),
         p_low: args.settings.p_low.is_some(),
-        dp: args.dp.is_some(),
+        dp: args.thresholds.dp.is_some(),
     };
     for m in &mechanisms {
         check_experiment(

@@ -24,6 +24,7 @@ use airloop_wire::{self as wire, FrameError, Message};
 use clap::Args;
 use serde::Serialize;
 
+use super::run::ThresholdArgs;
 use super::{Result, RunSettings, checked_mechanisms, experiment_of, label, num, parse_mechanism, print_json};
 use crate::trace_file;
 use crate::units::{self, kpa};
@@ -59,12 +60,8 @@ pub struct HilArgs {
     /// Mechanism: dido, iear, eear, iear+eear [default: the system's]
     #[arg(long, value_parser = parse_mechanism)]
     pub mechanism: Option<Mechanism>,
-    /// Inflation threshold p_high, gauge (Pa, kPa, bar), or absolute with `abs` [default: the system's]
-    #[arg(long, value_name = "P", value_parser = units::pressure)]
-    pub p_high: Option<units::Pressure>,
-    /// IEAR recirculation stops when the chambers differ by Δp (Pa, kPa, bar) [default: the system's]
-    #[arg(long, value_name = "P", value_parser = units::pressure_difference_pa)]
-    pub dp: Option<f64>,
+    #[command(flatten)]
+    pub thresholds: ThresholdArgs,
     #[command(flatten)]
     pub settings: RunSettings,
     /// The firmware ELF to run under qemu-system-arm (mps2-an386), as fast as it answers
@@ -290,7 +287,13 @@ pub fn run(args: &HilArgs, json: bool) -> Result<()> {
         );
     };
     checked_mechanisms(&system, &[mechanism])?;
-    let exp = experiment_of(&system, program, args.p_high, args.dp, &args.settings)?;
+    let exp = experiment_of(
+        &system,
+        program,
+        args.thresholds.p_high,
+        args.thresholds.dp,
+        &args.settings,
+    )?;
     let Mode::Sampled { rate_hz } = exp.options.mode else {
         return Err("hil runs at the system's sample rate; --events does not apply"
             .to_string()

@@ -24,6 +24,18 @@ Examples:
 FILE-valves.svg. The --trace CSV can be read back by `airloop analyze`; a .parquet
 trace has the same columns.";
 
+/// The thresholds a single run may override on the command line (`run`, `compare`, `hil`;
+/// `sweep` takes sets of them instead).
+#[derive(Args, Debug, Clone, Default)]
+pub struct ThresholdArgs {
+    /// Inflation threshold p_high, gauge (Pa, kPa, bar), or absolute with `abs` [default: the system's]
+    #[arg(long, value_name = "P", value_parser = units::pressure)]
+    pub p_high: Option<units::Pressure>,
+    /// IEAR recirculation stops when the chambers differ by Δp (Pa, kPa, bar) [default: the system's]
+    #[arg(long, value_name = "P", value_parser = units::pressure_difference_pa)]
+    pub dp: Option<f64>,
+}
+
 #[derive(Args, Debug)]
 #[command(after_help = EXAMPLES)]
 pub struct RunArgs {
@@ -32,12 +44,8 @@ pub struct RunArgs {
     /// Mechanism: dido, iear, eear, iear+eear [default: the system's own phase list, else its mechanism]
     #[arg(long, value_parser = parse_mechanism)]
     pub mechanism: Option<Mechanism>,
-    /// Inflation threshold p_high, gauge (Pa, kPa, bar), or absolute with `abs` [default: the system's]
-    #[arg(long, value_name = "P", value_parser = units::pressure)]
-    pub p_high: Option<units::Pressure>,
-    /// IEAR recirculation stops when the chambers differ by Δp (Pa, kPa, bar) [default: the system's]
-    #[arg(long, value_name = "P", value_parser = units::pressure_difference_pa)]
-    pub dp: Option<f64>,
+    #[command(flatten)]
+    pub thresholds: ThresholdArgs,
     #[command(flatten)]
     pub settings: RunSettings,
     /// Write the whole trace (pressures, valve commands and Γ, volumes, bending, flows, pump) to FILE.csv or FILE.parquet
@@ -78,7 +86,13 @@ pub fn run(args: &RunArgs, json: bool) -> Result<()> {
     if let Program::Template(m) = program {
         checked_mechanisms(&system, &[m])?;
     }
-    let mut exp = experiment_of(&system, program, args.p_high, args.dp, &args.settings)?;
+    let mut exp = experiment_of(
+        &system,
+        program,
+        args.thresholds.p_high,
+        args.thresholds.dp,
+        &args.settings,
+    )?;
     exp.full_trace = args.trace.is_some() || args.plot.is_some();
     let progress = RunProgress::start(&mut exp.options);
     let result = airloop_lab::run(&system, &exp);
