@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 use std::io::Read;
 
 use airloop_analysis::{LogCsvOptions, read_log_csv};
-use airloop_config::{Program, System};
+use airloop_config::System;
 use airloop_control::Mechanism;
 use airloop_engine::{Mode, Options};
 use airloop_fit::units::{DM3_PER_S_BAR, RHO_N, kg_s_to_l_min_anr};
@@ -27,7 +27,7 @@ use clap::Args;
 use serde_json::json;
 
 use super::fit::{sonic_conductance, volume_m3};
-use super::{Result, checked_mechanisms, label, parse_mechanism, positive_number, sim_message};
+use super::{Result, label, parse_mechanism, positive_number, sim_message};
 use crate::{systems, units};
 
 const EXAMPLES: &str = "\
@@ -289,15 +289,7 @@ pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
         return Err("--every 0: use every N-th row with N >= 1".to_string().into());
     }
     let system = systems::load(&args.system)?;
-    // An explicit --mechanism runs that template, even on a system with its own phase list
-    // (as `run` does); without it, what the system runs by default.
-    let program = match args.mechanism {
-        Some(m) => Program::Template(m),
-        None => system.default_program(),
-    };
-    if let Program::Template(m) = program {
-        checked_mechanisms(&system, &[m])?;
-    }
+    let program = super::run::program_of(&system, args.mechanism)?;
     let controller = system
         .controller(program, &system.controller.thresholds)
         .map_err(|e| e.to_string())?;

@@ -25,7 +25,7 @@ use clap::Args;
 use serde::Serialize;
 
 use super::run::ThresholdArgs;
-use super::{Result, RunSettings, checked_mechanisms, experiment_of, label, num, parse_mechanism, print_json};
+use super::{Result, RunSettings, experiment_of, label, num, parse_mechanism, print_json};
 use crate::trace_file;
 use crate::units::{self, kpa};
 
@@ -274,10 +274,7 @@ pub fn run(args: &HilArgs, json: bool) -> Result<()> {
         trace_file::check_path(p)?;
     }
     let system = crate::systems::load(&args.system)?;
-    let program = match args.mechanism {
-        Some(m) => Program::Template(m),
-        None => system.default_program(),
-    };
+    let program = super::run::program_of(&system, args.mechanism)?;
     let Program::Template(mechanism) = program else {
         return Err(
             "a custom phase list cannot be sent to a board (the wire protocol carries a template); \
@@ -286,7 +283,6 @@ pub fn run(args: &HilArgs, json: bool) -> Result<()> {
                 .into(),
         );
     };
-    checked_mechanisms(&system, &[mechanism])?;
     let exp = experiment_of(
         &system,
         program,

@@ -11,7 +11,7 @@ use crate::plot::Format;
 use crate::systems;
 use crate::trace_file;
 use crate::units::{self, kpa};
-use airloop_config::Program;
+use airloop_config::{Program, System};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -34,6 +34,20 @@ pub struct ThresholdArgs {
     /// IEAR recirculation stops when the chambers differ by Δp (Pa, kPa, bar) [default: the system's]
     #[arg(long, value_name = "P", value_parser = units::pressure_difference_pa)]
     pub dp: Option<f64>,
+}
+
+/// What a single run's `--mechanism` means (`run`, `hil`, `calibrate`): that template, even
+/// on a system with its own phase list, checked against the system; without it, what the
+/// system runs by default.
+pub fn program_of(system: &System, mechanism: Option<Mechanism>) -> Result<Program> {
+    let program = match mechanism {
+        Some(m) => Program::Template(m),
+        None => system.default_program(),
+    };
+    if let Program::Template(m) = program {
+        checked_mechanisms(system, &[m])?;
+    }
+    Ok(program)
 }
 
 #[derive(Args, Debug)]
@@ -78,14 +92,7 @@ pub fn run(args: &RunArgs, json: bool) -> Result<()> {
         Format::of(p)?;
     }
     let system = systems::load(&args.system)?;
-    // An explicit --mechanism runs that template, even on a system with its own phase list.
-    let program = match args.mechanism {
-        Some(m) => Program::Template(m),
-        None => system.default_program(),
-    };
-    if let Program::Template(m) = program {
-        checked_mechanisms(&system, &[m])?;
-    }
+    let program = program_of(&system, args.mechanism)?;
     let mut exp = experiment_of(
         &system,
         program,
