@@ -43,7 +43,8 @@ impl Experiment {
             dp_pa: th.dp_recirc_pa,
             p_atm_pa: th.p_atm_pa,
             options: system.simulation.clone(),
-            window_s: 20.0,
+            // The paper's 20 s, as the analysis of a measured log takes it.
+            window_s: SteadyConfig::default().window_s,
             indicator_rate_hz: 1000.0,
             full_trace: false,
         }

@@ -88,7 +88,7 @@ pub struct RunSettings {
     /// Venting threshold p_low, gauge (Pa, kPa, bar), or absolute with `abs` [default: the system's]
     #[arg(long, value_name = "P", value_parser = units::pressure)]
     pub p_low: Option<Pressure>,
-    /// Simulated time per run (s, ms, min); indicators average its last 20 s [default: the system's]
+    /// Simulated time per run (s, ms, min); indicators average a trailing window (20 s, half a shorter run, widened to the last four cycles of a slow actuator) [default: the system's]
     #[arg(long, value_name = "T", value_parser = units::duration_s)]
     pub duration: Option<f64>,
     /// Act at the exact threshold crossings (event-located) instead of sampling at the system's rate
