@@ -1,40 +1,14 @@
 //! `Cosim::step_to` does not allocate: after a warm-up, thousands of 1 ms steps (with command
 //! changes from outside, or with the controller inside switching valves) make no heap
 //! allocation at all.
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod counting;
 
 use airloop_control::Mechanism;
 use airloop_engine::reference::{controller, double_bellows_s14};
 use airloop_engine::{Cosim, Options};
 
-struct Counting;
-
-thread_local! {
-    // Per thread: the test harness's own threads allocate too.
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn bump() {
-    ALLOCS.with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        bump();
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        bump();
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: counting::Counting = counting::Counting;
 
 fn opts() -> Options {
     Options {
@@ -51,11 +25,11 @@ fn stepping_with_the_controller_inside_does_not_allocate() {
     let mut ctl = controller(Mechanism::Iear);
     let mut cs = Cosim::with_controller(&net, &mut ctl, &opts).unwrap();
     cs.step_to(0.1).unwrap();
-    let before = ALLOCS.with(Cell::get);
+    let before = counting::allocations();
     for i in 101..=6000 {
         cs.step_to(i as f64 * 1e-3).unwrap();
     }
-    let after = ALLOCS.with(Cell::get);
+    let after = counting::allocations();
     assert!(cs.cycles() > 3 && cs.switches() > 20, "the controller must have acted");
     assert_eq!(after - before, 0, "allocations in 5900 steps");
 }
@@ -67,7 +41,7 @@ fn stepping_with_commands_from_outside_does_not_allocate() {
     let mut cs = Cosim::plant_only(&net, &opts).unwrap();
     cs.set_pump(true).unwrap();
     cs.step_to(0.1).unwrap();
-    let before = ALLOCS.with(Cell::get);
+    let before = counting::allocations();
     for i in 101..=6000 {
         // Inflate and deflate chamber 1 every 0.3 s.
         let inflate = (i / 300) % 2 == 0;
@@ -76,7 +50,7 @@ fn stepping_with_commands_from_outside_does_not_allocate() {
         cs.step_to(i as f64 * 1e-3).unwrap();
         let _ = (cs.pressures()[1], cs.energy().valve_energy_j, cs.bending_angles()[0]);
     }
-    let after = ALLOCS.with(Cell::get);
+    let after = counting::allocations();
     assert!(cs.switches() > 15, "{}", cs.switches());
     assert_eq!(after - before, 0, "allocations in 5900 steps");
 }
@@ -98,12 +72,12 @@ fn stepping_after_a_working_point_change_does_not_allocate() {
         .enumerate()
     {
         cs.set_working_point(m, &layout, &th).unwrap();
-        let before = ALLOCS.with(Cell::get);
+        let before = counting::allocations();
         let from = 101 + i as u64 * 2000;
         for k in from..from + 2000 {
             cs.step_to(k as f64 * 1e-3).unwrap();
         }
-        steps_allocs += ALLOCS.with(Cell::get) - before;
+        steps_allocs += counting::allocations() - before;
     }
     assert!(cs.cycles() > 3, "the controller must have acted");
     assert_eq!(steps_allocs, 0, "allocations while stepping after the changes");

@@ -1,39 +1,13 @@
 //! Without a trace, a run's memory does not grow with its duration: the number of heap
 //! allocations of a 6 s and a 60 s run of the reference case are the same.
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
+mod counting;
 
 use airloop_control::Mechanism;
 use airloop_engine::reference::{controller, double_bellows_s14};
 use airloop_engine::{Mode, Options, simulate};
 
-struct Counting;
-
-thread_local! {
-    // Per thread: the test harness's own threads allocate too.
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-
-fn bump() {
-    ALLOCS.with(|c| c.set(c.get() + 1));
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        bump();
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        bump();
-        unsafe { System.realloc(p, l, n) }
-    }
-}
-
 #[global_allocator]
-static GLOBAL: Counting = Counting;
+static GLOBAL: counting::Counting = counting::Counting;
 
 fn allocations(duration_s: f64, mode: Mode) -> u64 {
     let net = double_bellows_s14();
@@ -44,9 +18,9 @@ fn allocations(duration_s: f64, mode: Mode) -> u64 {
         keep_cycle_times: false,
         ..Options::default()
     };
-    let before = ALLOCS.with(Cell::get);
+    let before = counting::allocations();
     let out = simulate(&net, &mut ctl, &opts).unwrap();
-    let after = ALLOCS.with(Cell::get);
+    let after = counting::allocations();
     assert!(out.cycles > 3);
     after - before
 }

@@ -41,49 +41,39 @@ fn run(what: &str, c: &mut Command) -> Result<(), String> {
     }
 }
 
-/// The venv's Python with fmpy and pytest importable, or why there is none.
-fn python_env(venv: &Path) -> Result<PathBuf, String> {
-    let py = venv.join(if cfg!(windows) {
-        "Scripts/python.exe"
+/// What the FMPy suite installs: the API it uses (FMU2Slave, validate_fmu, FMICallException
+/// in fmpy.fmi1) is that of the 0.3 series; tested with 0.3.32.
+const FMPY_SUITE_DEPS: &[&str] = &["fmpy>=0.3.20,<0.4", "pytest>=7"];
+
+/// Where cargo builds: CARGO_TARGET_DIR (relative to the workspace) or target/.
+fn target_dir() -> PathBuf {
+    std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root().join("target"), |d| root().join(d))
+}
+
+/// A suite's tool cannot be had: outside CI it is skipped with one line; under CI it fails.
+fn skip_or_fail(suite: &str, why: String) -> Result<(), String> {
+    if ci() {
+        Err(format!("the {suite} cannot run under CI: {why}"))
     } else {
-        "bin/python"
-    });
-    if !py.is_file() {
-        let base = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-        let ok = Command::new(&base)
-            .args(["-m", "venv"])
-            .arg(venv)
-            .status()
-            .map_err(|e| format!("{base} not found ({e})"))?;
-        if !ok.success() {
-            return Err(format!("`{base} -m venv` failed"));
-        }
+        println!("skipping the {suite}: {why}");
+        Ok(())
     }
-    let importable = |py: &Path| {
-        Command::new(py)
-            .args(["-c", "import fmpy, pytest"])
+}
+
+/// The Python of the venv at `venv` with `imports` importable, installing `deps` with pip
+/// when they are not (idempotent: a venv that has them is used as it is).
+fn python_env(venv: &Path, imports: &str, deps: &[&str]) -> Result<PathBuf, String> {
+    let py = venv_python(venv)?;
+    let importable = || {
+        Command::new(&py)
+            .args(["-c", &format!("import {imports}")])
             .output()
             .is_ok_and(|o| o.status.success())
     };
-    if !importable(&py) {
-        let out = Command::new(&py)
-            .args([
-                "-m",
-                "pip",
-                "install",
-                "--quiet",
-                "--disable-pip-version-check",
-                // The API the suite uses (FMU2Slave, validate_fmu, FMICallException in
-                // fmpy.fmi1) is that of the 0.3 series; tested with 0.3.32.
-                "fmpy>=0.3.20,<0.4",
-                "pytest>=7",
-            ])
-            .output()
-            .map_err(|e| format!("pip: cannot start: {e}"))?;
-        if !out.status.success() || !importable(&py) {
-            let err = String::from_utf8_lossy(&out.stderr);
-            let last = err.lines().rev().find(|l| !l.trim().is_empty()).unwrap_or("");
-            return Err(format!("pip could not install fmpy and pytest ({})", last.trim()));
+    if !importable() {
+        pip(&py, deps)?;
+        if !importable() {
+            return Err(format!("pip installed {} but `import {imports}` fails", deps.join(" ")));
         }
     }
     Ok(py)
@@ -91,15 +81,10 @@ fn python_env(venv: &Path) -> Result<PathBuf, String> {
 
 fn fmpy_suite() -> Result<(), String> {
     run("cargo test --workspace --release --no-run", &mut workspace_build())?;
-    // Where cargo builds: CARGO_TARGET_DIR (relative to the workspace) or target/.
-    let target = std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root().join("target"), |d| root().join(d));
-    let py = match python_env(&target.join("fmpy-venv")) {
+    let target = target_dir();
+    let py = match python_env(&target.join("fmpy-venv"), "fmpy, pytest", FMPY_SUITE_DEPS) {
         Ok(py) => py,
-        Err(why) if std::env::var("CI").as_deref() != Ok("true") => {
-            println!("skipping the FMPy tests: {why}");
-            return Ok(());
-        }
-        Err(why) => return Err(format!("the FMPy tests cannot run under CI: {why}")),
+        Err(why) => return skip_or_fail("FMPy tests", why),
     };
     let scratch = target.join("fmu-test");
     std::fs::create_dir_all(&scratch).map_err(|e| format!("{}: {e}", scratch.display()))?;
@@ -141,30 +126,12 @@ const PACKAGE_SUITE_DEPS: &[&str] = &[
 /// line when pip cannot install (no Python, no network), unless `CI=true`.
 fn package_suite() -> Result<(), String> {
     run("cargo test --workspace --release --no-run", &mut workspace_build())?;
-    let target = root().join("target");
-    let venv = target.join("py-venv");
-    let skip_or_fail = |why: String| {
-        if std::env::var("CI").as_deref() == Ok("true") {
-            Err(format!("the Python package tests cannot run under CI: {why}"))
-        } else {
-            println!("skipping the Python package tests: {why}");
-            Ok(())
-        }
-    };
-    let py = match venv_python(&venv) {
+    let target = target_dir();
+    let imports = "maturin, numpy, pandas, pyarrow, pytest, gymnasium, matplotlib, distributed, polars";
+    let py = match python_env(&target.join("py-venv"), imports, PACKAGE_SUITE_DEPS) {
         Ok(py) => py,
-        Err(why) => return skip_or_fail(why),
+        Err(why) => return skip_or_fail("Python package tests", why),
     };
-    let have = Command::new(&py)
-        .args([
-            "-c",
-            "import maturin, numpy, pandas, pyarrow, pytest, gymnasium, matplotlib, distributed, polars",
-        ])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !have && let Err(why) = pip(&py, PACKAGE_SUITE_DEPS) {
-        return skip_or_fail(why);
-    }
     let started = std::time::Instant::now();
     pip(&py, &["--no-build-isolation", "./crates/py"]).map_err(|e| format!("building the package: {e}"))?;
     println!(
@@ -317,16 +284,11 @@ fn firmware_suite() -> Result<(), String> {
         cargo()
             .current_dir(&fw_dir)
             .args(["build", "--release", "--target-dir"])
-            .arg(root().join("target/firmware")),
+            .arg(target_dir().join("firmware")),
     )?;
-    let elf = root().join("target/firmware/thumbv7em-none-eabihf/release/airloop-firmware");
-    match qemu() {
-        Ok(()) => {}
-        Err(why) if !ci() => {
-            println!("skipping the firmware tests under qemu: {why}");
-            return Ok(());
-        }
-        Err(why) => return Err(format!("the firmware tests cannot run under CI: {why}")),
+    let elf = target_dir().join("firmware/thumbv7em-none-eabihf/release/airloop-firmware");
+    if let Err(why) = qemu() {
+        return skip_or_fail("firmware tests under qemu", why);
     }
     run(
         "the firmware tests under qemu",

@@ -21,7 +21,7 @@ use airloop_wire::{self as wire, Message};
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
-use super::hil::Link;
+use super::hil::{Link, Periods, period_stats};
 use super::{Result, RunSettings, checked_mechanisms, experiment_of, label, num, parse_mechanism, print_json};
 use crate::trace_file;
 use crate::units::{self, kpa};
@@ -84,28 +84,6 @@ struct DriveRow {
     wall_s: f64,
     /// Wall-clock period between samples arriving, ms.
     period_ms: Option<Periods>,
-}
-
-#[derive(Serialize, Clone, Copy)]
-struct Periods {
-    p50: f64,
-    p99: f64,
-    max: f64,
-}
-
-/// p50, p99 and max of the periods between successive instants (nearest rank).
-fn period_stats(at: &[Instant]) -> Option<Periods> {
-    let mut d: Vec<f64> = at.windows(2).map(|w| (w[1] - w[0]).as_secs_f64() * 1e3).collect();
-    if d.is_empty() {
-        return None;
-    }
-    d.sort_by(f64::total_cmp);
-    let rank = |q: f64| d[((q * d.len() as f64).ceil() as usize).clamp(1, d.len()) - 1];
-    Some(Periods {
-        p50: rank(0.5),
-        p99: rank(0.99),
-        max: d[d.len() - 1],
-    })
 }
 
 /// A port that is not there is named as such; one that does not open is most often busy.

@@ -253,14 +253,14 @@ struct HilRow {
 }
 
 #[derive(Serialize, Clone, Copy)]
-struct Periods {
-    p50: f64,
-    p99: f64,
-    max: f64,
+pub(super) struct Periods {
+    pub p50: f64,
+    pub p99: f64,
+    pub max: f64,
 }
 
 /// p50, p99 and max of the periods between successive instants (nearest rank).
-fn period_stats(at: &[Instant]) -> Option<Periods> {
+pub(super) fn period_stats(at: &[Instant]) -> Option<Periods> {
     let mut d: Vec<f64> = at.windows(2).map(|w| (w[1] - w[0]).as_secs_f64() * 1e3).collect();
     if d.is_empty() {
         return None;
