@@ -180,6 +180,10 @@ pub fn energy_account(passages: &[PassageFlow<'_>], window: &CycleWindow, air: &
             let x = pr / air.atmosphere_pa;
             if m == 0.0 && x.is_finite() && x > 0.0 {
                 0.0
+            } else if x == 1.0 {
+                // Air at the atmosphere's pressure (an exhaust's downstream end): ln 1 is +0
+                // exactly, without the call.
+                m * rt * 0.0
             } else {
                 m * rt * x.ln()
             }

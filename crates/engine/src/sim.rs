@@ -61,6 +61,18 @@ pub enum TraceColumns {
     /// empty: they cost a volume-model and a flow-law evaluation per sample, most of a
     /// study run's recording.
     Indicators,
+    /// [`Indicators`](Self::Indicators) plus what the rest of a result row reads: the node
+    /// volumes (Figure S1's V) and the passage flows (the exergy account), the same values at
+    /// the same samples as [`All`](Self::All). θ and Γ stay empty.
+    Flows,
+}
+
+impl TraceColumns {
+    /// Whether the commands, the pump state and the valve power are held over a call and the
+    /// pressures the control interpolated are reused ([`Held`], [`Seen`]).
+    fn lean(self) -> bool {
+        matches!(self, TraceColumns::Indicators | TraceColumns::Flows)
+    }
 }
 
 /// A record that begins as late as the cycles allow: with `T` the longest cycle completed so
@@ -217,7 +229,9 @@ pub struct Outcome {
     pub switches: u64,
     /// Located threshold crossings (event mode).
     pub events: u64,
-    /// Evaluations of a fitted flow law outside its fitted domain (docs/model.md §5 asks to warn).
+    /// Evaluations of a fitted flow law outside its fitted domain by the integration (docs/model.md
+    /// §5 asks to warn); the record's evaluations at its samples are not counted, so the
+    /// count does not depend on which columns are recorded, or from when.
     pub out_of_domain_evaluations: u64,
     /// The passage of the latest such evaluation.
     pub out_of_domain_passage: Option<String>,
@@ -440,7 +454,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             trace: opts.record_hz.map(|r| {
                 let samples = record_samples(opts, r);
                 let derived = match opts.trace_columns {
-                    TraceColumns::All => samples,
+                    TraceColumns::All | TraceColumns::Flows => samples,
                     TraceColumns::Indicators => 0,
                 };
                 Trace::with_capacity_of(net, samples, derived)
@@ -578,7 +592,8 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
         let n = self.n();
         let net = self.net;
         let atm = net.air.p_atm_pa;
-        let lean = self.opts.trace_columns == TraceColumns::Indicators;
+        let columns = self.opts.trace_columns;
+        let lean = columns.lean();
         let Run {
             trace,
             stepper,
@@ -614,10 +629,19 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                 });
             }
             let due_at = |t: f64| t <= last && (inclusive || t < t_end);
-            return record_lean(tr, net, &*stepper, seen, plant, &mut rbuf[..n], next_out, rate, due_at);
+            let from = tr.t_s.len();
+            let recorded = record_lean(tr, net, &*stepper, seen, plant, &mut rbuf[..n], next_out, rate, due_at);
+            if columns == TraceColumns::Flows {
+                // After the lean columns, whose first failing sample is not recorded: the
+                // samples kept are those a full record keeps.
+                return recorded.and_then(|()| record_flows(tr, net, plant, &mut rbuf[..n], from));
+            }
+            return recorded;
         }
         let valve_w = valve_w(applied);
         let mut result = Ok(());
+        // The warning counts the integration's evaluations only.
+        let counted = (plant.ws.out_of_domain, plant.ws.out_of_domain_passage);
         while due(*next_out) {
             let t = *next_out as f64 / rate;
             // Only the pressures: the trace records no quadrature.
@@ -665,6 +689,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             tr.valve_power_w.push(valve_w);
             *next_out += 1;
         }
+        (plant.ws.out_of_domain, plant.ws.out_of_domain_passage) = counted;
         result
     }
 
@@ -860,7 +885,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
         let mut quiet = Quiet::default();
         quiet.refresh(&*self.ctrl, 0.0);
         // A lean record at the control's rate takes the pressures interpolated here.
-        let keep = self.opts.trace_columns == TraceColumns::Indicators && self.opts.record_hz == Some(rate_hz);
+        let keep = self.opts.trace_columns.lean() && self.opts.record_hz == Some(rate_hz);
         while self.stepper.t() < t_end && self.stall.is_none() {
             let t0 = self.stepper.t();
             let t_lim = t_end.min(self.plant.next_kink(t0));
@@ -1075,6 +1100,38 @@ fn record_lean<S: Stepper>(
     tr.t_s.truncate(kept);
     *next_out = first_out + (kept - from) as u64;
     result
+}
+
+/// The volumes and passage flows of a [`TraceColumns::Flows`] record at its samples from
+/// `from` on, from their recorded pressures: the evaluations of a full record at the same
+/// samples, so the same values.
+fn record_flows(
+    tr: &mut Trace,
+    net: &Network,
+    plant: &mut Plant<'_>,
+    p: &mut [f64],
+    from: usize,
+) -> Result<(), SimError> {
+    for j in from..tr.t_s.len() {
+        let t = tr.t_s[j];
+        for (x, col) in p.iter_mut().zip(&tr.p_abs_pa) {
+            *x = col[j];
+        }
+        plant.update_gamma(t);
+        dynamics::volumes(net, t, p, &mut plant.ws)?;
+        let drive = dynamics::Drive {
+            gamma: &plant.gamma,
+            pump_on: plant.pump_on,
+        };
+        dynamics::passage_flows(p, &drive, &mut plant.ws);
+        for (col, &v) in tr.volume_m3.iter_mut().zip(&plant.ws.volumes) {
+            col.push(v);
+        }
+        for (col, &q) in tr.passage_flow_kg_s.iter_mut().zip(&plant.ws.passage_flow) {
+            col.push(q);
+        }
+    }
+    Ok(())
 }
 
 /// Samples at which a sampled controller would do nothing, so that `update` is not called:

@@ -5,9 +5,10 @@
 //!
 //! `per_run_60s/engine` is exactly `airloop-engine`'s `double_bellows_60s/iear_sampled_1khz`
 //! (the docs/model.md §14 network, IEAR at 75/10/10 kPa, 1 kHz sampled control, no trace);
-//! `per_run_60s/study` is the same case as a sweep runs it: `lab::run` (controller set-up,
-//! recording of the indicator window, indicators, exergy account); `per_run_60s/study_core`
-//! the same with `Experiment::core_only` (the indicators a design study reads).
+//! `per_run_60s/study` is the same case as a sweep runs it: `lab::run_row` (controller
+//! set-up, recording of the indicator window, indicators, exergy account, Figure S1);
+//! `per_run_60s/study_core` the same with `Experiment::core_only` (the indicators a design
+//! study reads).
 //!
 //! For instruction counts (repeatable on a loaded machine, unlike wall times) the bench
 //! binary runs one case without criterion when `AIRLOOP_BENCH_PROFILE` is `engine`, `study`
@@ -16,7 +17,7 @@
 use airloop_control::Mechanism;
 use airloop_engine::reference::{controller, double_bellows_s14};
 use airloop_engine::{Options, simulate};
-use airloop_lab::{Experiment, SweepGrid, reference_system, run, sweep};
+use airloop_lab::{Experiment, SweepGrid, reference_system, run_row, sweep};
 use criterion::Criterion;
 
 fn engine_run(net: &airloop_model::Network, opts: &Options) -> u64 {
@@ -26,9 +27,9 @@ fn engine_run(net: &airloop_model::Network, opts: &Options) -> u64 {
 }
 
 fn study_run(sys: &airloop_config::System, exp: &Experiment) -> u64 {
-    let r = run(sys, exp).expect("reference case runs");
-    assert!(r.row.steady, "the reference case is steady");
-    r.row.cycles
+    let row = run_row(sys, exp).expect("reference case runs");
+    assert!(row.steady, "the reference case is steady");
+    row.cycles
 }
 
 fn per_run(c: &mut Criterion) {

@@ -244,7 +244,27 @@ pub fn record_span_s(window_s: f64) -> f64 {
 
 /// Runs `exp` on `system` and computes its indicators over the trailing window.
 pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
-    run_recording(system, exp, exp.core_only)
+    run_recording(system, exp, Recording::of(exp))
+}
+
+/// The row of [`run`], every field to the bit, for a caller that keeps nothing else (a
+/// sweep, a study): without a full trace the run records only the columns the row reads
+/// (the indicators', the volumes and the passage flows, not θ and Γ), and only the end the
+/// window needs once the cycles show it.
+pub fn run_row(system: &System, exp: &Experiment) -> Result<ResultRow, LabError> {
+    let recording = if exp.full_trace {
+        Recording::of(exp)
+    } else {
+        Recording {
+            late: true,
+            columns: if exp.core_only {
+                TraceColumns::Indicators
+            } else {
+                TraceColumns::Flows
+            },
+        }
+    };
+    run_recording(system, exp, recording).map(|r| r.row)
 }
 
 /// [`run`], with the record of a run without a full trace begun as late as the cycles allow
@@ -253,11 +273,42 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
 /// row at less cost and not the record itself (the playground; `run` keeps a sweep's full
 /// rows on the record of `record_span_s`).
 pub fn run_late_record(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
-    run_recording(system, exp, true)
+    run_recording(
+        system,
+        exp,
+        Recording {
+            late: true,
+            ..Recording::of(exp)
+        },
+    )
 }
 
-/// [`run`], the record of a windowed run begun late when `late`.
-fn run_recording(system: &System, exp: &Experiment, late: bool) -> Result<RunResult, LabError> {
+/// What a run without a full trace records: from as late as the cycles allow or from
+/// `record_span_s` before its end, and which columns.
+#[derive(Clone, Copy)]
+struct Recording {
+    late: bool,
+    columns: TraceColumns,
+}
+
+impl Recording {
+    /// [`run`]'s: a core-only run records the indicators' columns from late on, any other
+    /// the columns of its options (every one by default) over `record_span_s`.
+    fn of(exp: &Experiment) -> Recording {
+        Recording {
+            late: exp.core_only,
+            columns: if exp.core_only {
+                TraceColumns::Indicators
+            } else {
+                exp.options.trace_columns
+            },
+        }
+    }
+}
+
+/// [`run`], recording as `recording` says.
+fn run_recording(system: &System, exp: &Experiment, recording: Recording) -> Result<RunResult, LabError> {
+    let late = recording.late;
     if exp.custom && exp.thresholds(system) != system.controller.thresholds {
         // The list's conditions were resolved from the file's thresholds: a row labelled
         // with another working point would describe a run that did not happen.
@@ -278,9 +329,7 @@ fn run_recording(system: &System, exp: &Experiment, late: bool) -> Result<RunRes
     }
     if !exp.full_trace {
         opts.record_from_s = (opts.duration_s - record_span_s(exp.window_s)).max(0.0);
-        if exp.core_only {
-            opts.trace_columns = TraceColumns::Indicators;
-        }
+        opts.trace_columns = recording.columns;
     }
     // Two recorded samples are the least the indicators need (U6: "the record has 1 samples").
     let record_hz = opts.record_hz.unwrap_or(exp.indicator_rate_hz);
@@ -708,6 +757,66 @@ mod tests {
                 tb.len()
             );
         }
+    }
+
+    /// A row-only run records only what the row reads, from as late as the cycles allow, yet
+    /// gives `run`'s row to the bit: on every shipped system, each mechanism it supports and
+    /// its custom list, full and core-only, sampled and event-located, and on a run too short
+    /// for a tail (the static record).
+    #[test]
+    fn a_row_is_the_runs_row_exactly() {
+        use airloop_engine::Mode;
+        let mut compared = 0;
+        for (name, _) in airloop_config::embedded() {
+            let sys = airloop_config::load(name).unwrap();
+            let mut exps: Vec<Experiment> = sys
+                .mechanisms()
+                .into_iter()
+                .map(|m| Experiment {
+                    custom: false,
+                    ..Experiment::from_system(&sys, m)
+                })
+                .collect();
+            if sys.controller.phases.is_some() {
+                exps.push(Experiment::from_system(&sys, sys.controller.mechanism));
+            }
+            let first = exps[0].clone();
+            exps.push(Experiment {
+                options: Options {
+                    mode: Mode::EventLocated,
+                    ..first.options.clone()
+                },
+                ..first.clone()
+            });
+            let mut short = Experiment {
+                options: Options {
+                    duration_s: 8.0,
+                    ..first.options.clone()
+                },
+                ..first
+            };
+            short.fit_window_to_duration();
+            exps.push(short);
+            for exp in exps {
+                for core_only in [false, true] {
+                    let exp = Experiment {
+                        core_only,
+                        ..exp.clone()
+                    };
+                    let (a, b) = (run_row(&sys, &exp).unwrap(), run(&sys, &exp).unwrap().row);
+                    let what = format!("{name} {}, core_only {core_only}, {:?}", a.mechanism, exp.options.mode);
+                    assert!(a.cycles > 0 && a.frequency_hz > 0.0, "{what}: {a:?}");
+                    assert!(
+                        core_only || a.exergy_supplied_mwh_per_cycle > 0.0 && a.actuator_volume_ml > 0.0,
+                        "{what}: {a:?}"
+                    );
+                    // Debug prints every field, each f64 to its shortest round-trip form.
+                    assert_eq!(format!("{a:?}"), format!("{b:?}"), "{what}");
+                    compared += 1;
+                }
+            }
+        }
+        assert!(compared >= 40, "{compared} rows compared");
     }
 
     /// A tail too short for the window is seen as such (and `run` then records the static span).

@@ -3,7 +3,7 @@ use airloop_control::Mechanism;
 #[cfg(feature = "rayon")]
 use rayon::prelude::*;
 
-use crate::experiment::{Experiment, LabError, ResultRow, RunResult, run};
+use crate::experiment::{Experiment, LabError, ResultRow, RunResult, run, run_row};
 
 /// Without rayon (the wasm build) `par_iter` is `iter`: the same runs, one after the other.
 #[cfg(not(feature = "rayon"))]
@@ -147,7 +147,7 @@ impl SweepGrid {
         let all = self.experiments(base);
         runs.par_iter()
             .map(|&i| {
-                let r = run(system, &all[i]).map(|r| r.row);
+                let r = run_row(system, &all[i]);
                 progress();
                 r
             })
@@ -166,7 +166,7 @@ pub fn sweep(
     grid.experiments(base)
         .par_iter()
         .map(|e| {
-            let r = run(system, e).map(|r| r.row);
+            let r = run_row(system, e);
             progress();
             r
         })

@@ -382,6 +382,22 @@ pub fn flows(net: &Network, p: &[f64], drive: &Drive, ws: &mut Workspace) {
     ws.net_inflow.copy_from_slice(&inflow[..n]);
 }
 
+/// The mass flow of every passage into `ws.passage_flow`, the values [`flows`] gives them,
+/// without the node balances, the pumps or the out-of-domain count: what a record of the
+/// flows at its samples reads, at a fraction of the cost.
+pub fn passage_flows(p: &[f64], drive: &Drive, ws: &mut Workspace) {
+    let prep = &ws.prep;
+    let n = prep.n;
+    let p_atm = prep.p_atm;
+    let pe = &mut ws.p_ext[..n + 1];
+    pe[..n].copy_from_slice(&p[..n]);
+    pe[n] = p_atm;
+    for (q, pas) in ws.passage_flow.iter_mut().zip(&prep.passages) {
+        let gamma = pas.valve.map_or(1.0, |v| drive.gamma[v]);
+        *q = passage_flow(pas, gamma, pe, p_atm).map_or(0.0, |(flow, _)| flow);
+    }
+}
+
 /// Each pump's mass flow into `pump_flow` and the node balances; returns their electric
 /// power, W.
 #[allow(clippy::too_many_arguments)]

@@ -493,8 +493,8 @@ impl PySystem {
                         if stop.load(Ordering::Relaxed) {
                             return failed_row(e, "interrupted".into());
                         }
-                        match airloop_lab::run(sys, e) {
-                            Ok(r) => r.row,
+                        match airloop_lab::run_row(sys, e) {
+                            Ok(row) => row,
                             Err(err) => failed_row(e, err.to_string()),
                         }
                     })

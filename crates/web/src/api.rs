@@ -935,12 +935,8 @@ fn sweep_point_value(req_json: &str, i: usize) -> Result<PointOut, ApiError> {
         )));
     }
     let e = experiment_at(&s, i);
-    match airloop_lab::run(&s.system, &e) {
-        Ok(r) => Ok(PointOut {
-            ok: true,
-            i,
-            row: r.row,
-        }),
+    match airloop_lab::run_row(&s.system, &e) {
+        Ok(row) => Ok(PointOut { ok: true, i, row }),
         // As `airloop sweep` fails on a failed run, with the point named; the page shows it.
         Err(err) => Err(ApiError::msg(format!(
             "{}: {} at p_high = {} kPa, Δp = {} kPa: {}",

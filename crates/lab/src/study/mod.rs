@@ -21,7 +21,7 @@ use airloop_control::Mechanism;
 #[cfg(feature = "rayon")]
 use rayon::prelude::*;
 
-use crate::experiment::{Experiment, ResultRow, run};
+use crate::experiment::{Experiment, ResultRow, run_row};
 
 /// How a study runs each point: which mechanisms (none = the point's own
 /// `controller.mechanism`) and what changes from the system's own run options.
@@ -109,7 +109,7 @@ pub fn run_system(system: &airloop_config::System, runs: &Runs) -> PointOutcome 
                 exp.options.duration_s = d;
             }
             exp.core_only = runs.core_only;
-            run(system, &exp).map(|r| r.row).map_err(|e| format!("{m}: {e}"))
+            run_row(system, &exp).map_err(|e| format!("{m}: {e}"))
         })
         .collect()
 }
@@ -117,6 +117,7 @@ pub fn run_system(system: &airloop_config::System, runs: &Runs) -> PointOutcome 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::experiment::run;
 
     #[test]
     fn a_study_point_equals_the_run_of_its_system_file() {
