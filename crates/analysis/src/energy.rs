@@ -188,11 +188,25 @@ pub fn energy_account(passages: &[PassageFlow<'_>], window: &CycleWindow, air: &
                 m * rt * x.ln()
             }
         };
-        let [up, down, mass] = series::integrate_linear_many(p.t_s, window.start_s, window.end_s, |i| {
-            let m = p.mass_flow_kg_s[i];
-            [rate(m, p.p_upstream_abs_pa[i]), rate(m, p.p_downstream_abs_pa[i]), m]
-        })
-        .map(|v| v / cycles);
+        // `rate` is +0 exactly where this holds. A quotient of two numbers within 1e±150 is
+        // within 1e±300, finite and positive: the division is needed only outside.
+        let within = |v: f64| (1e-150..=1e150).contains(&v);
+        let atmosphere_within = within(air.atmosphere_pa);
+        let positive = |pr: f64| {
+            (atmosphere_within && within(pr)) || {
+                let x = pr / air.atmosphere_pa;
+                x.is_finite() && x > 0.0
+            }
+        };
+        let no_flow = |i: usize| {
+            p.mass_flow_kg_s[i] == 0.0 && positive(p.p_upstream_abs_pa[i]) && positive(p.p_downstream_abs_pa[i])
+        };
+        let [up, down, mass] =
+            series::integrate_linear_many_sparse(p.t_s, window.start_s, window.end_s, no_flow, |i| {
+                let m = p.mass_flow_kg_s[i];
+                [rate(m, p.p_upstream_abs_pa[i]), rate(m, p.p_downstream_abs_pa[i]), m]
+            })
+            .map(|v| v / cycles);
         match p.role {
             PassageRole::Supply => {
                 account.supplied_by_tank_j_per_cycle += up;

@@ -119,6 +119,25 @@ pub(crate) fn integrate_linear_many<const K: usize>(
     t: &[f64],
     a: f64,
     b: f64,
+    sample: impl FnMut(usize) -> [f64; K],
+) -> [f64; K] {
+    integrate_linear_many_sparse(t, a, b, |_| false, sample)
+}
+
+/// [`integrate_linear_many`] of signals that are often zero together (a flow through a closed
+/// valve), `zero(i)` telling, without computing it, that every signal's sample `i` is ±0:
+/// a whole interval from a zero sample to a zero sample adds +0 to each sum, whatever the
+/// signs (`0.5·((y0 + 0·d) + (y0 + 1·d))·dt` with `y0, y1 ∈ {+0, −0}` is +0), which leaves the
+/// sum unchanged (a trapezoid sum of round-to-nearest additions starting at +0 is never −0),
+/// so such intervals are passed over and their samples not computed. And the interval after
+/// a zero sample gives the same bits whichever sign its zeros have, so the left end of a run
+/// passed over is taken as +0. The same bits as [`integrate_linear_many`] for any `zero` that
+/// tells the truth.
+pub(crate) fn integrate_linear_many_sparse<const K: usize>(
+    t: &[f64],
+    a: f64,
+    b: f64,
+    zero: impl Fn(usize) -> bool,
     mut sample: impl FnMut(usize) -> [f64; K],
 ) -> [f64; K] {
     let mut sum = [0.0; K];
@@ -148,7 +167,12 @@ pub(crate) fn integrate_linear_many<const K: usize>(
         add_trapezoids(&mut sum, &left, &right, t, i, a, b);
         left = right;
     }
+    let mut left_zero = left.iter().all(|&y| y == 0.0);
     for i in inner {
+        if left_zero && zero(i + 1) {
+            left = [0.0; K];
+            continue;
+        }
         let right = sample(i + 1);
         let dt = t[i + 1] - t[i];
         // lerp_on at weights 0 and 1, term by term.
@@ -157,6 +181,7 @@ pub(crate) fn integrate_linear_many<const K: usize>(
             sum[j] += 0.5 * ((left[j] + 0.0 * d) + (left[j] + 1.0 * d)) * dt;
         }
         left = right;
+        left_zero = left.iter().all(|&y| y == 0.0);
     }
     for i in tail {
         let right = sample(i + 1);
@@ -284,6 +309,52 @@ mod tests {
             let [i1, i2] = integrate_linear_many(&t, a, b, |i| [y1[i], y2[i]]);
             assert_eq!(i1.to_bits(), integrate_linear(&t, &y1, a, b).to_bits(), "[{a}, {b}]");
             assert_eq!(i2.to_bits(), integrate_linear(&t, &y2, a, b).to_bits(), "[{a}, {b}]");
+        }
+    }
+
+    /// Passing over the intervals between zero samples changes no bit: signals that are zero
+    /// together (of either sign, mixed) in runs of every length, one of them also zero alone
+    /// (an exhaust's exergy at the atmosphere's pressure), on windows that cut runs; the
+    /// samples passed over are not computed.
+    #[test]
+    fn passing_over_zero_runs_changes_no_bit() {
+        let n = 600;
+        let t: Vec<f64> = (0..n)
+            .map(|i| i as f64 * 1e-3 + (i as f64 * 0.37).sin() * 1e-4)
+            .collect();
+        // Runs of zeros 1, 2, 3, … samples long between runs of flow.
+        let zero = |i: usize| (i as f64).sqrt() as usize % 2 == 0;
+        let y: Vec<[f64; 3]> = (0..n)
+            .map(|i| {
+                if zero(i) {
+                    let z = if i % 3 == 0 { -0.0 } else { 0.0 };
+                    [z, -z, 0.0]
+                } else {
+                    let m = (i as f64 * 0.11).sin() * 2e-4;
+                    [m * 3.3e4, if i % 5 == 0 { m * 0.0 } else { m * 1.1e4 }, m]
+                }
+            })
+            .collect();
+        for (a, b) in [
+            (t[0], t[n - 1]),
+            (t[5] + 1e-5, t[590] - 2e-5),
+            (-1.0, 9.0),
+            (t[37], t[38]),
+        ] {
+            let computed = std::cell::Cell::new(0);
+            let sparse = integrate_linear_many_sparse(&t, a, b, zero, |i| {
+                computed.set(computed.get() + 1);
+                y[i]
+            });
+            let dense = integrate_linear_many(&t, a, b, |i| y[i]);
+            for j in 0..3 {
+                assert_eq!(sparse[j].to_bits(), dense[j].to_bits(), "[{a}, {b}] signal {j}");
+                let single: Vec<f64> = y.iter().map(|v| v[j]).collect();
+                assert_eq!(dense[j].to_bits(), integrate_linear(&t, &single, a, b).to_bits());
+            }
+            if b - a > 0.5 {
+                assert!(computed.get() < n * 2 / 3, "{} samples computed", computed.get());
+            }
         }
     }
 
