@@ -323,7 +323,7 @@ mod tests {
             .map(|i| i as f64 * 1e-3 + (i as f64 * 0.37).sin() * 1e-4)
             .collect();
         // Runs of zeros 1, 2, 3, … samples long between runs of flow.
-        let zero = |i: usize| (i as f64).sqrt() as usize % 2 == 0;
+        let zero = |i: usize| ((i as f64).sqrt() as usize).is_multiple_of(2);
         let y: Vec<[f64; 3]> = (0..n)
             .map(|i| {
                 if zero(i) {
