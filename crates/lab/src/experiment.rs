@@ -32,7 +32,7 @@ pub struct Experiment {
     /// exergy account and no Figure S1 volume or speed indicator (those fields stay NaN).
     /// Without a full trace the run then records only what the indicators read, and only
     /// the end the window needs once the cycles show it (`Options::record_tail`): the same
-    /// indicators, to the bit, at 1.3× the engine's own cost (docs/decisions/integrator.md).
+    /// indicators, to the bit, at 1.2× the engine's own cost (docs/decisions/integrator.md).
     pub core_only: bool,
 }
 
