@@ -281,19 +281,33 @@ fn a_quartic_flow_law_used_outside_its_fitted_domain_is_flagged() {
         p_low_range_pa: [0.0, 50e3],
     });
     sys.network.passages[0].forward = q;
-    let r = run(
-        &sys,
-        &Experiment {
-            options: airloop_engine::Options {
-                duration_s: 5.0,
-                ..sys.simulation.clone()
-            },
-            window_s: 2.0,
-            ..Experiment::from_system(&sys, Mechanism::Dido)
+    let exp = Experiment {
+        options: airloop_engine::Options {
+            duration_s: 5.0,
+            ..sys.simulation.clone()
         },
-    )
-    .unwrap();
+        window_s: 2.0,
+        ..Experiment::from_system(&sys, Mechanism::Dido)
+    };
+    let r = run(&sys, &exp).unwrap();
     assert!(r.outcome.out_of_domain_evaluations > 0);
+    // The integration's evaluations: the same count whatever the run records (the whole run's
+    // every column, the window's, the lean columns) and in the row alone.
+    for other in [
+        Experiment {
+            full_trace: true,
+            ..exp.clone()
+        },
+        Experiment {
+            core_only: true,
+            ..exp.clone()
+        },
+    ] {
+        let o = run(&sys, &other).unwrap();
+        assert_eq!(o.outcome.out_of_domain_evaluations, r.outcome.out_of_domain_evaluations);
+        assert_eq!(o.row.note, r.row.note);
+    }
+    assert_eq!(airloop_lab::run_row(&sys, &exp).unwrap().note, r.row.note);
     assert_eq!(r.outcome.out_of_domain_passage.as_deref(), Some("inlet1"));
     assert!(
         r.row
