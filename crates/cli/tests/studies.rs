@@ -84,6 +84,18 @@ fn impossible_studies_fail_before_any_run_and_name_what_is_wrong() {
             vec!["uncertainty", "double_bellows", "--from", "/nonexistent/cal.json"],
             "/nonexistent/cal.json",
         ),
+        (
+            // The bound names the runs it counts, as sensitivity's does: 200 draws × 2 mechanisms.
+            vec![
+                "uncertainty",
+                "double_bellows",
+                "--vary",
+                "p_high=normal(75kPa,1kPa)",
+                "--max-runs",
+                "399",
+            ],
+            "the study needs 400 runs (200 draws × 2 mechanisms); at most 399 are allowed",
+        ),
     ] {
         let t = std::time::Instant::now();
         let o = airloop(&args);

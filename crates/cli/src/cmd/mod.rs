@@ -17,6 +17,7 @@ pub mod run;
 pub mod sensitivity;
 pub mod serve;
 pub mod show;
+pub mod study;
 pub mod sweep;
 pub mod uncertainty;
 
@@ -414,8 +415,12 @@ pub struct JsonOut<'a, R: Serialize> {
 }
 
 pub fn print_json<R: Serialize>(system: &str, results: &[R]) -> Result<()> {
-    let s =
-        serde_json::to_string_pretty(&JsonOut { system, results }).map_err(|e| format!("cannot write JSON: {e}"))?;
+    print_pretty(&JsonOut { system, results })
+}
+
+/// `value` as indented JSON on stdout: a command's `--json` output.
+pub fn print_pretty(value: &impl Serialize) -> Result<()> {
+    let s = serde_json::to_string_pretty(value).map_err(|e| format!("cannot write JSON: {e}"))?;
     println!("{s}");
     Ok(())
 }

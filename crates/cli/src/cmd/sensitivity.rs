@@ -4,23 +4,23 @@
 //! against DIDO is an output of the same runs.
 
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
 
 use airloop_config::System;
 use airloop_control::Mechanism;
 use airloop_lab::ResultRow;
 use airloop_lab::study::morris::{self, MorrisDesign, Screening};
 use airloop_lab::study::sobol::{self, Estimate, Indices, SaltelliDesign};
-use airloop_lab::study::{PointOutcome, Prior, Runs, Space, evaluate_systems};
+use airloop_lab::study::{PointOutcome, Prior};
 use clap::{Args, ValueEnum};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde_json::json;
 
+use super::study::{self, Ran, Study, space_of};
 use super::{Result, checked_mechanisms};
 use crate::plot::{Figure, render};
-use crate::{systems, units};
+use crate::units;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -110,52 +110,23 @@ fn outputs_of(rows: &[ResultRow]) -> [f64; 6] {
     ]
 }
 
-/// The space of SYSTEM (its file's text, or the embedded one's) and the resolved system.
-pub(crate) fn space_of(name_or_path: &str) -> Result<(Space, System)> {
-    let system = systems::load(name_or_path)?;
-    let (text, label) = airloop_config::load_text(name_or_path).map_err(|e| e.to_string())?;
-    let space = Space::new(&text, &label).map_err(|e| e.to_string())?;
-    Ok((space, system))
-}
-
-/// Runs `points` on `jobs` threads, `runs` per point, each point's system made by
-/// `system_at`; a progress bar on a terminal counts the points started.
-pub(crate) fn run_study<F>(
-    points: &[Vec<f64>],
-    runs: &Runs,
-    jobs: Option<u16>,
-    system_at: F,
-) -> Result<Vec<PointOutcome>>
-where
-    F: Fn(&[f64]) -> std::result::Result<System, String> + Sync,
-{
-    let pool = super::worker_pool(jobs)?;
-    let bar = super::progress_bar(points.len() as u64, "points, {elapsed} elapsed, ~{eta} left");
-    let cancel = AtomicBool::new(false);
-    let out = pool.install(|| evaluate_systems(points, runs, &cancel, &|| bar.inc(1), &system_at));
-    bar.finish_and_clear();
-    Ok(out)
-}
-
-/// [`run_study`] over the points of `space`.
-pub(crate) fn run_points(
-    space: &Space,
-    points: &[Vec<f64>],
-    runs: &Runs,
-    jobs: Option<u16>,
-) -> Result<Vec<PointOutcome>> {
-    run_study(points, runs, jobs, |x| space.system_at(x).map_err(|e| e.to_string()))
+/// The runs of a sensitivity study of `system`: every point runs DIDO and IEAR.
+fn study_of(system: &System, duration: Option<f64>, jobs: Option<u16>) -> Study<'_> {
+    Study {
+        what: "sensitivity",
+        noun: "points",
+        system,
+        mechanisms: &MECHANISMS,
+        duration,
+        jobs,
+    }
 }
 
 /// A point's values of the outputs, or why it counts as failed.
 fn point_values(o: &PointOutcome) -> std::result::Result<[f64; 6], String> {
     let rows = o.as_ref().map_err(Clone::clone)?;
     if let Some(r) = rows.iter().find(|r| !r.steady) {
-        return Err(format!(
-            "{}: not steady ({})",
-            r.mechanism,
-            r.note.as_deref().unwrap_or("no steady window")
-        ));
+        return Err(study::unsteady_reason(r));
     }
     let v = outputs_of(rows);
     if let Some(k) = v.iter().position(|x| !x.is_finite()) {
@@ -226,14 +197,11 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
         Method::Morris => samples.checked_mul(d + 1),
     };
     let runs_needed = n_points.and_then(|n| n.checked_mul(MECHANISMS.len()));
-    if runs_needed.is_none_or(|n| n as u64 > args.max_runs) {
-        return Err(format!(
-            "the study needs {} runs ({samples} samples, {d} parameters, 2 mechanisms); at most {} are allowed: use fewer samples or raise the limit with --max-runs N",
-            runs_needed.map_or("more than 2^64".into(), |n| n.to_string()),
-            args.max_runs
-        )
-        .into());
-    }
+    study::check_runs(
+        runs_needed,
+        args.max_runs,
+        &format!("{samples} samples, {d} parameters, 2 mechanisms"),
+    )?;
     let (unit, sobol_design, morris_design) = match args.method {
         Method::Sobol => {
             let des = SaltelliDesign::new(d, samples, args.seed)?;
@@ -262,22 +230,11 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
                 .collect::<std::result::Result<Vec<f64>, String>>()
         })
         .collect::<std::result::Result<_, _>>()?;
-    let runs = Runs {
-        mechanisms: MECHANISMS.to_vec(),
-        duration_s: args.duration,
-        core_only: true,
-    };
-    let duration = super::study_duration(&system, args.duration)?;
-    eprintln!(
-        "sensitivity of {}: {} points × 2 mechanisms = {} runs of {} s",
-        system.name,
-        points.len(),
-        points.len() * 2,
-        units::eng(duration)
-    );
-    let started = std::time::Instant::now();
-    let outcomes = run_points(&space, &points, &runs, args.jobs)?;
-    let seconds = started.elapsed().as_secs_f64();
+    let Ran {
+        outcomes,
+        duration_s: duration,
+        seconds,
+    } = study_of(&system, args.duration, args.jobs).run_space(&space, &points)?;
     let values: Vec<_> = outcomes.iter().map(point_values).collect();
     let failed = failures(&values);
     let n_failed: usize = failed.iter().map(|f| f.1).sum();
@@ -287,7 +244,7 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
     let failed_json: Vec<_> = failed
         .iter()
         .map(|(reason, count, first)| {
-            json!({"reason": reason, "points": count, "first_point": first, "at": points_json(&space, &points[*first])})
+            json!({"reason": reason, "points": count, "first_point": first, "at": study::point_json(&space, &points[*first])})
         })
         .collect();
     let warn_failed = || {
@@ -304,7 +261,7 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
             for (reason, count, first) in &failed {
                 eprintln!(
                     "  {count} × {reason} (e.g. point {first}: {})",
-                    point_text(&space, &points[*first])
+                    study::point_text(&space, &points[*first])
                 );
             }
         }
@@ -312,7 +269,7 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
     let params_json: Vec<_> = space
         .params
         .iter()
-        .map(|p| json!({"name": p.name, "path": p.path, "prior": prior_text(p)}))
+        .map(|p| json!({"name": p.name, "path": p.path, "prior": study::prior_text(p)}))
         .collect();
     match (sobol_design, morris_design) {
         (Some(des), _) => {
@@ -360,10 +317,7 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
                     "failed_points": n_failed, "failed": failed_json, "outputs": outs,
                     "output_errors": errors, "seconds": seconds,
                 });
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&v).map_err(|e| format!("cannot write JSON: {e}"))?
-                );
+                super::print_pretty(&v)?;
                 warn_failed();
                 return Ok(());
             }
@@ -481,10 +435,7 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
                     "duration_s": duration, "failed_points": n_failed, "failed": failed_json,
                     "outputs": outs, "output_errors": errors, "seconds": seconds,
                 });
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&v).map_err(|e| format!("cannot write JSON: {e}"))?
-                );
+                super::print_pretty(&v)?;
                 warn_failed();
                 return Ok(());
             }
@@ -532,66 +483,6 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
 
 fn est(e: &Estimate) -> String {
     format!("{:.3} [{:.3}, {:.3}]", e.value, e.lo, e.hi)
-}
-
-/// A prior as the user would write it, in SI.
-fn prior_text(p: &airloop_lab::study::Param) -> String {
-    match &p.prior {
-        Prior::Uniform { lo, hi } => format!("{}..{}", text_or(p, *lo), text_or(p, *hi)),
-        Prior::Normal { mean, sd } => format!("normal({}, {sd:e} SI)", text_or(p, *mean)),
-        Prior::Choice(o) => o.join("|"),
-    }
-}
-
-/// `x` as a file could hold it, to 6 significant digits (a design's values carry the
-/// sequence's 24 bits, which a reader does not need), in the unit people write it in:
-/// pressures in kPa, volumes in L or mL, times in ms below a second; other quantities in SI.
-fn text_or(p: &airloop_lab::study::Param, x: f64) -> String {
-    use airloop_config::units::Dimension;
-    let round6 = |v: f64| {
-        if v != 0.0 && v.is_finite() {
-            let scale = 10f64.powi(5 - v.abs().log10().floor() as i32);
-            (v * scale).round() / scale
-        } else {
-            v
-        }
-    };
-    let scaled = match p.dimension {
-        Some(Dimension::Pressure | Dimension::PressureDifference) => Some((1e3, "kPa")),
-        Some(Dimension::Volume) if x.abs() >= 1e-4 => Some((1e-3, "L")),
-        Some(Dimension::Volume) => Some((1e-6, "mL")),
-        Some(Dimension::Time) if x.abs() < 1.0 => Some((1e-3, "ms")),
-        _ => None,
-    };
-    match scaled {
-        Some((per, unit)) => {
-            let abs = if p.absolute { " abs" } else { "" };
-            format!("{} {unit}{abs}", round6(x / per))
-        }
-        None if p.dimension.is_some() => p.text(round6(x)).unwrap_or_else(|_| format!("{x}")),
-        None => p.text(x).unwrap_or_else(|_| format!("{x}")),
-    }
-}
-
-/// `name = value, ...` of a point, as the file would hold the values.
-pub(crate) fn point_text(space: &Space, x: &[f64]) -> String {
-    space
-        .params
-        .iter()
-        .zip(x)
-        .map(|(p, &v)| format!("{} = {}", p.name, text_or(p, v)))
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-fn points_json(space: &Space, x: &[f64]) -> serde_json::Value {
-    let m: serde_json::Map<String, serde_json::Value> = space
-        .params
-        .iter()
-        .zip(x)
-        .map(|(p, &v)| (p.name.clone(), json!(text_or(p, v))))
-        .collect();
-    serde_json::Value::Object(m)
 }
 
 /// One panel of horizontal bars: a group of bars per label (one per series), each with its
@@ -753,7 +644,7 @@ mod tests {
     fn a_sobol_study_of_the_model_runs_and_reports_its_failed_points() {
         // Few points: the plumbing, not the numbers (16 points × 2 runs of the system's 60 s;
         // at 30 s the Double Bellows' IEAR is still in its tank transient, not steady).
-        let (mut space, _) = space_of("double_bellows").unwrap();
+        let (mut space, system) = space_of("double_bellows").unwrap();
         space.add("p_high=60kPa..90kPa").unwrap();
         space.add("tank.volume=0.5L..2L").unwrap();
         let des = SaltelliDesign::new(2, 4, 1).unwrap();
@@ -769,13 +660,8 @@ mod tests {
                     .collect()
             })
             .collect();
-        let runs = Runs {
-            mechanisms: MECHANISMS.to_vec(),
-            duration_s: None,
-            core_only: true,
-        };
-        let out = run_points(&space, &points, &runs, Some(2)).unwrap();
-        let values: Vec<_> = out.iter().map(point_values).collect();
+        let ran = study_of(&system, None, Some(2)).run_space(&space, &points).unwrap();
+        let values: Vec<_> = ran.outcomes.iter().map(point_values).collect();
         assert!(values.iter().all(|v| v.is_ok()), "{:?}", failures(&values));
         let f: Vec<Option<f64>> = values.iter().map(|v| v.as_ref().ok().map(|v| v[0])).collect();
         let ix = sobol::analyze(&des, &f, 50, 1).unwrap();

@@ -7,12 +7,12 @@ use std::path::PathBuf;
 use airloop_control::Mechanism;
 use airloop_fit::{FreeParam, set_param};
 use airloop_lab::ResultRow;
+use airloop_lab::study::Prior;
 use airloop_lab::study::uncertainty::{Gaussian, Paired, Summary, Welch, paired, summarize, welch};
-use airloop_lab::study::{Prior, Runs};
 use clap::Args;
 use serde_json::json;
 
-use super::sensitivity::{point_text, run_study, space_of};
+use super::study::{self, Ran, Study, point_text, space_of};
 use super::{Result, checked_mechanisms, label, parse_mechanism};
 use crate::units;
 
@@ -250,28 +250,12 @@ pub fn run(args: &UncertaintyArgs, json: bool) -> Result<()> {
     let gauss = Gaussian::new(mean, &cov, log, &names)?;
     let n = usize::try_from(args.samples).map_err(|_| "--samples is too large".to_string())?;
     let runs_needed = n.checked_mul(mechanisms.len());
-    if runs_needed.is_none_or(|r| r as u64 > args.max_runs) {
-        return Err(format!(
-            "the study needs {n} draws × {} mechanisms runs; at most {} are allowed: use fewer samples or raise the limit with --max-runs N",
-            mechanisms.len(),
-            args.max_runs
-        )
-        .into());
-    }
+    study::check_runs(
+        runs_needed,
+        args.max_runs,
+        &format!("{n} draws × {} mechanisms", mechanisms.len()),
+    )?;
     let draws = gauss.draw(n, args.seed);
-    let runs = Runs {
-        mechanisms: mechanisms.clone(),
-        duration_s: args.duration,
-        core_only: true,
-    };
-    let duration = super::study_duration(&system, args.duration)?;
-    eprintln!(
-        "uncertainty of {}: {n} draws × {} mechanisms = {} runs of {} s",
-        system.name,
-        mechanisms.len(),
-        n * mechanisms.len(),
-        units::eng(duration)
-    );
     let system_at = |x: &[f64]| -> std::result::Result<airloop_config::System, String> {
         let mut s = space.system_at(&x[nc..]).map_err(|e| e.to_string())?;
         for (p, &v) in calibrated.iter().zip(x) {
@@ -279,9 +263,19 @@ pub fn run(args: &UncertaintyArgs, json: bool) -> Result<()> {
         }
         Ok(s)
     };
-    let started = std::time::Instant::now();
-    let outcomes = run_study(&draws, &runs, args.jobs, system_at)?;
-    let seconds = started.elapsed().as_secs_f64();
+    let Ran {
+        outcomes,
+        duration_s: duration,
+        seconds,
+    } = Study {
+        what: "uncertainty",
+        noun: "draws",
+        system: &system,
+        mechanisms: &mechanisms,
+        duration: args.duration,
+        jobs: args.jobs,
+    }
+    .run(&draws, system_at)?;
     // values[m][k][draw]: NaN where the draw failed for that mechanism.
     let mut values = vec![vec![vec![f64::NAN; n]; OUTPUTS.len()]; mechanisms.len()];
     let mut failed: Vec<(usize, String)> = Vec::new();
@@ -291,14 +285,7 @@ pub fn run(args: &UncertaintyArgs, json: bool) -> Result<()> {
             Ok(rows) => {
                 for (m, row) in rows.iter().enumerate() {
                     if !row.steady {
-                        failed.push((
-                            j,
-                            format!(
-                                "{}: not steady ({})",
-                                row.mechanism,
-                                row.note.as_deref().unwrap_or("no steady window")
-                            ),
-                        ));
+                        failed.push((j, study::unsteady_reason(row)));
                         continue;
                     }
                     for (k, (_, _, get)) in OUTPUTS.iter().enumerate() {
@@ -373,10 +360,7 @@ pub fn run(args: &UncertaintyArgs, json: bool) -> Result<()> {
             "mechanisms": per, "comparisons": cmp, "repeats": repeats,
             "failed": failed_json, "seconds": seconds,
         });
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&v).map_err(|e| format!("cannot write JSON: {e}"))?
-        );
+        super::print_pretty(&v)?;
         warn();
         return Ok(());
     }

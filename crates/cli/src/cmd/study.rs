@@ -1,0 +1,169 @@
+//! What `airloop sensitivity` and `airloop uncertainty` share: a system's parameter space,
+//! the bound on a study's runs, running its points (announced, on worker threads, timed),
+//! why a point counts as failed, and a point's values as the file would hold them.
+
+use std::sync::atomic::AtomicBool;
+
+use airloop_config::System;
+use airloop_control::Mechanism;
+use airloop_lab::ResultRow;
+use airloop_lab::study::{Param, PointOutcome, Prior, Runs, Space, evaluate_systems};
+use serde_json::json;
+
+use super::Result;
+use crate::{systems, units};
+
+/// The space of SYSTEM (its file's text, or the embedded one's) and the resolved system.
+pub(crate) fn space_of(name_or_path: &str) -> Result<(Space, System)> {
+    let system = systems::load(name_or_path)?;
+    let (text, label) = airloop_config::load_text(name_or_path).map_err(|e| e.to_string())?;
+    let space = Space::new(&text, &label).map_err(|e| e.to_string())?;
+    Ok((space, system))
+}
+
+/// The `--max-runs` bound, checked before any run: `needed` runs (`None`: more than a
+/// `usize` counts), `how` says what they are made of.
+pub(crate) fn check_runs(needed: Option<usize>, max_runs: u64, how: &str) -> Result<()> {
+    if needed.is_none_or(|n| n as u64 > max_runs) {
+        return Err(format!(
+            "the study needs {} runs ({how}); at most {max_runs} are allowed: use fewer samples or raise the limit with --max-runs N",
+            needed.map_or("more than 2^64".into(), |n| n.to_string()),
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// A study's runs: every point runs each of `mechanisms` for `duration` (`--duration`, else
+/// the system's) on `jobs` threads (`--jobs`).
+pub(crate) struct Study<'a> {
+    /// The command, as the announcement names it.
+    pub what: &'static str,
+    /// What a point is called: `points`, `draws`.
+    pub noun: &'static str,
+    pub system: &'a System,
+    pub mechanisms: &'a [Mechanism],
+    pub duration: Option<f64>,
+    pub jobs: Option<u16>,
+}
+
+/// The outcomes of a study's points (in their order), the simulated time of a run and the
+/// wall-clock seconds the runs took.
+pub(crate) struct Ran {
+    pub outcomes: Vec<PointOutcome>,
+    pub duration_s: f64,
+    pub seconds: f64,
+}
+
+impl Study<'_> {
+    /// Runs `points`, each point's system made by `system_at`, after checking the duration
+    /// ([`super::study_duration`]) and announcing the runs on stderr; a progress bar on a
+    /// terminal counts the points started.
+    pub fn run<F>(&self, points: &[Vec<f64>], system_at: F) -> Result<Ran>
+    where
+        F: Fn(&[f64]) -> std::result::Result<System, String> + Sync,
+    {
+        let runs = Runs {
+            mechanisms: self.mechanisms.to_vec(),
+            duration_s: self.duration,
+            core_only: true,
+        };
+        let duration_s = super::study_duration(self.system, self.duration)?;
+        eprintln!(
+            "{} of {}: {} {} × {} mechanisms = {} runs of {} s",
+            self.what,
+            self.system.name,
+            points.len(),
+            self.noun,
+            self.mechanisms.len(),
+            points.len() * self.mechanisms.len(),
+            units::eng(duration_s)
+        );
+        let started = std::time::Instant::now();
+        let pool = super::worker_pool(self.jobs)?;
+        let bar = super::progress_bar(points.len() as u64, "points, {elapsed} elapsed, ~{eta} left");
+        let cancel = AtomicBool::new(false);
+        let outcomes = pool.install(|| evaluate_systems(points, &runs, &cancel, &|| bar.inc(1), &system_at));
+        bar.finish_and_clear();
+        Ok(Ran {
+            outcomes,
+            duration_s,
+            seconds: started.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// [`Study::run`] over the points of `space`.
+    pub fn run_space(&self, space: &Space, points: &[Vec<f64>]) -> Result<Ran> {
+        self.run(points, |x| space.system_at(x).map_err(|e| e.to_string()))
+    }
+}
+
+/// Why a run that ended counts as failed: it never reached a steady state.
+pub(crate) fn unsteady_reason(row: &ResultRow) -> String {
+    format!(
+        "{}: not steady ({})",
+        row.mechanism,
+        row.note.as_deref().unwrap_or("no steady window")
+    )
+}
+
+/// A prior as the user would write it, in SI.
+pub(crate) fn prior_text(p: &Param) -> String {
+    match &p.prior {
+        Prior::Uniform { lo, hi } => format!("{}..{}", value_text(p, *lo), value_text(p, *hi)),
+        Prior::Normal { mean, sd } => format!("normal({}, {sd:e} SI)", value_text(p, *mean)),
+        Prior::Choice(o) => o.join("|"),
+    }
+}
+
+/// `x` as a file could hold it, to 6 significant digits (a design's values carry the
+/// sequence's 24 bits, which a reader does not need), in the unit people write it in:
+/// pressures in kPa, volumes in L or mL, times in ms below a second; other quantities in SI.
+fn value_text(p: &Param, x: f64) -> String {
+    use airloop_config::units::Dimension;
+    let round6 = |v: f64| {
+        if v != 0.0 && v.is_finite() {
+            let scale = 10f64.powi(5 - v.abs().log10().floor() as i32);
+            (v * scale).round() / scale
+        } else {
+            v
+        }
+    };
+    let scaled = match p.dimension {
+        Some(Dimension::Pressure | Dimension::PressureDifference) => Some((1e3, "kPa")),
+        Some(Dimension::Volume) if x.abs() >= 1e-4 => Some((1e-3, "L")),
+        Some(Dimension::Volume) => Some((1e-6, "mL")),
+        Some(Dimension::Time) if x.abs() < 1.0 => Some((1e-3, "ms")),
+        _ => None,
+    };
+    match scaled {
+        Some((per, unit)) => {
+            let abs = if p.absolute { " abs" } else { "" };
+            format!("{} {unit}{abs}", round6(x / per))
+        }
+        None if p.dimension.is_some() => p.text(round6(x)).unwrap_or_else(|_| format!("{x}")),
+        None => p.text(x).unwrap_or_else(|_| format!("{x}")),
+    }
+}
+
+/// `name = value, ...` of a point, as the file would hold the values.
+pub(crate) fn point_text(space: &Space, x: &[f64]) -> String {
+    space
+        .params
+        .iter()
+        .zip(x)
+        .map(|(p, &v)| format!("{} = {}", p.name, value_text(p, v)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// `{"name": "value", ...}` of a point, the values as [`point_text`] writes them.
+pub(crate) fn point_json(space: &Space, x: &[f64]) -> serde_json::Value {
+    let m: serde_json::Map<String, serde_json::Value> = space
+        .params
+        .iter()
+        .zip(x)
+        .map(|(p, &v)| (p.name.clone(), json!(value_text(p, v))))
+        .collect();
+    serde_json::Value::Object(m)
+}
