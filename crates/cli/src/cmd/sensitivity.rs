@@ -9,15 +9,15 @@ use airloop_config::System;
 use airloop_control::Mechanism;
 use airloop_lab::ResultRow;
 use airloop_lab::study::morris::{self, MorrisDesign, Screening};
-use airloop_lab::study::sobol::{self, Estimate, Indices, SaltelliDesign};
-use airloop_lab::study::{PointOutcome, Prior};
+use airloop_lab::study::sobol::{self, Estimate, SaltelliDesign};
+use airloop_lab::study::{PointOutcome, Prior, Space};
 use clap::{Args, ValueEnum};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde_json::json;
 
-use super::study::{self, Ran, Study, space_of};
+use super::study::{self, Study, space_of};
 use super::{Result, checked_mechanisms};
 use crate::plot::{Figure, render};
 use crate::units;
@@ -202,7 +202,7 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
         args.max_runs,
         &format!("{samples} samples, {d} parameters, 2 mechanisms"),
     )?;
-    let (unit, sobol_design, morris_design) = match args.method {
+    let design = match args.method {
         Method::Sobol => {
             let des = SaltelliDesign::new(d, samples, args.seed)?;
             if !samples.is_power_of_two() {
@@ -212,12 +212,13 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
                     samples.next_power_of_two()
                 );
             }
-            (des.unit.clone(), Some(des), None)
+            Design::Sobol(des)
         }
-        Method::Morris => {
-            let des = MorrisDesign::new(d, samples, args.levels, u64::from(args.seed))?;
-            (des.unit.clone(), None, Some(des))
-        }
+        Method::Morris => Design::Morris(MorrisDesign::new(d, samples, args.levels, u64::from(args.seed))?),
+    };
+    let unit = match &design {
+        Design::Sobol(des) => &des.unit,
+        Design::Morris(des) => &des.unit,
     };
     let points: Vec<Vec<f64>> = unit
         .iter()
@@ -230,254 +231,368 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
                 .collect::<std::result::Result<Vec<f64>, String>>()
         })
         .collect::<std::result::Result<_, _>>()?;
-    let Ran {
-        outcomes,
-        duration_s: duration,
-        seconds,
-    } = study_of(&system, args.duration, args.jobs).run_space(&space, &points)?;
-    let values: Vec<_> = outcomes.iter().map(point_values).collect();
-    let failed = failures(&values);
-    let n_failed: usize = failed.iter().map(|f| f.1).sum();
-    let column = |k: usize| -> Vec<Option<f64>> { values.iter().map(|v| v.as_ref().ok().map(|v| v[k])).collect() };
-    let boot_seed = u64::from(args.seed);
-    let names: Vec<String> = space.params.iter().map(|p| p.name.clone()).collect();
-    let failed_json: Vec<_> = failed
-        .iter()
-        .map(|(reason, count, first)| {
-            json!({"reason": reason, "points": count, "first_point": first, "at": study::point_json(&space, &points[*first])})
-        })
-        .collect();
-    let warn_failed = || {
+    let ran = study_of(&system, args.duration, args.jobs).run_space(&space, &points)?;
+    let values: Vec<_> = ran.outcomes.iter().map(point_values).collect();
+    let report = Report {
+        args,
+        system: &system.name,
+        space: &space,
+        points: &points,
+        names: space.params.iter().map(|p| p.name.clone()).collect(),
+        failed: failures(&values),
+        values,
+        duration: ran.duration_s,
+        seconds: ran.seconds,
+    };
+    match &design {
+        Design::Sobol(des) => sobol_report(&report, des, samples, json),
+        Design::Morris(des) => morris_report(&report, des, samples, json),
+    }
+}
+
+/// Each output's result, with the output's index in [`OUTPUTS`].
+type PerOutput<T> = Vec<(usize, T)>;
+
+/// The design of a study, by its method.
+enum Design {
+    Sobol(SaltelliDesign),
+    Morris(MorrisDesign),
+}
+
+/// What the Sobol' and Morris reports share: the study as it ran, its failed points, and the
+/// pieces both write (each output's analysis, the bar chart, the JSON's fields, the warning).
+struct Report<'a> {
+    args: &'a SensitivityArgs,
+    system: &'a str,
+    space: &'a Space,
+    points: &'a [Vec<f64>],
+    names: Vec<String>,
+    /// Each point's outputs, or why it failed.
+    values: Vec<std::result::Result<[f64; 6], String>>,
+    /// [`failures`] of `values`.
+    failed: Vec<(String, usize, usize)>,
+    /// Simulated time per run, s.
+    duration: f64,
+    /// Wall-clock time of the runs, s.
+    seconds: f64,
+}
+
+impl Report<'_> {
+    fn n_failed(&self) -> usize {
+        self.failed.iter().map(|f| f.1).sum()
+    }
+
+    fn runs(&self) -> usize {
+        self.points.len() * MECHANISMS.len()
+    }
+
+    /// `analyze` of each output's values (`None` at a failed point), with the outputs it
+    /// fails for as `output: why`; an error naming them all when no output has `what`.
+    fn analyze<T, E: std::fmt::Display>(
+        &self,
+        what: &str,
+        analyze: impl Fn(&[Option<f64>]) -> std::result::Result<T, E>,
+    ) -> Result<(PerOutput<T>, Vec<String>)> {
+        let mut results = Vec::new();
+        let mut errors = Vec::new();
+        for k in 0..OUTPUTS.len() {
+            let column: Vec<Option<f64>> = self.values.iter().map(|v| v.as_ref().ok().map(|v| v[k])).collect();
+            match analyze(&column) {
+                Ok(r) => results.push((k, r)),
+                Err(e) => errors.push(format!("{}: {e}", OUTPUTS[k].0)),
+            }
+        }
+        if results.is_empty() {
+            self.warn_failed();
+            return Err(format!("no output has {what}: {}", errors.join("; ")).into());
+        }
+        Ok((results, errors))
+    }
+
+    /// The bar chart at `--plot`, when it is given: under `title`, a panel per output of
+    /// `results`, its title and series made by `panel`.
+    fn plot<T>(
+        &self,
+        title: String,
+        x_desc: &str,
+        results: &PerOutput<T>,
+        panel: impl Fn(usize, &T) -> (String, Vec<(String, Vec<Estimate>)>),
+    ) -> Result<()> {
+        if let Some(path) = &self.args.plot {
+            let panels = results
+                .iter()
+                .map(|(k, x)| {
+                    let (title, series) = panel(*k, x);
+                    BarPanel {
+                        title,
+                        labels: self.names.clone(),
+                        series,
+                    }
+                })
+                .collect();
+            let fig = BarFigure {
+                title,
+                x_desc: x_desc.into(),
+                panels,
+            };
+            render(path, &fig)?;
+            eprintln!("wrote {}", path.display());
+        }
+        Ok(())
+    }
+
+    /// The `--json` report: the fields of every method, the method's `own`, each output's
+    /// result (`outputs`: the results, the key of a result and its JSON) and the outputs
+    /// without (`errors`); then the warning.
+    fn print_json<T>(
+        &self,
+        own: impl IntoIterator<Item = (&'static str, serde_json::Value)>,
+        (results, key, result_json): (&PerOutput<T>, &str, impl Fn(&T) -> serde_json::Value),
+        errors: &[String],
+    ) -> Result<()> {
+        let outputs: Vec<_> = results
+            .iter()
+            .map(|(k, x)| json!({"output": OUTPUTS[*k].0, "unit": OUTPUTS[*k].1, key: result_json(x)}))
+            .collect();
+        let params: Vec<_> = self
+            .space
+            .params
+            .iter()
+            .map(|p| json!({"name": p.name, "path": p.path, "prior": study::prior_text(p)}))
+            .collect();
+        let failed: Vec<_> = self
+            .failed
+            .iter()
+            .map(|(reason, count, first)| {
+                json!({"reason": reason, "points": count, "first_point": first,
+                    "at": study::point_json(self.space, &self.points[*first])})
+            })
+            .collect();
+        let common = [
+            ("system", json!(self.system)),
+            ("seed", json!(self.args.seed)),
+            ("bootstrap", json!(self.args.bootstrap)),
+            ("ci_level", json!(sobol::CI_LEVEL)),
+            ("params", json!(params)),
+            ("points", json!(self.points.len())),
+            ("runs", json!(self.runs())),
+            ("duration_s", json!(self.duration)),
+            ("failed_points", json!(self.n_failed())),
+            ("failed", json!(failed)),
+            ("outputs", json!(outputs)),
+            ("output_errors", json!(errors)),
+            ("seconds", json!(self.seconds)),
+        ];
+        let v: serde_json::Map<String, serde_json::Value> =
+            common.into_iter().chain(own).map(|(k, x)| (k.to_string(), x)).collect();
+        super::print_pretty(&v)?;
+        self.warn_failed();
+        Ok(())
+    }
+
+    /// The text header's account of the runs: `N points × 2 mechanisms = R runs of T s, S s`.
+    fn runs_text(&self) -> String {
+        format!(
+            "{} points × 2 mechanisms = {} runs of {} s, {:.1} s",
+            self.points.len(),
+            self.runs(),
+            units::eng(self.duration),
+            self.seconds
+        )
+    }
+
+    /// The width of a table's parameter column.
+    fn name_width(&self) -> usize {
+        self.names.iter().map(|n| n.chars().count()).max().unwrap_or(4).max(9)
+    }
+
+    /// The text report's end: the outputs without results, then the warning.
+    fn print_end(&self, errors: &[String]) {
+        for e in errors {
+            println!("\n{e}");
+        }
+        self.warn_failed();
+    }
+
+    /// The failed points on stderr, grouped by kind, each kind with a point it failed at.
+    fn warn_failed(&self) {
+        let n_failed = self.n_failed();
         if n_failed > 0 {
             eprintln!(
                 "warning: {n_failed} of {} points failed and are left out{}:",
-                points.len(),
-                if args.method == Method::Sobol {
+                self.points.len(),
+                if self.args.method == Method::Sobol {
                     " (with the rest of their base samples)"
                 } else {
                     " (with the effects that touch them)"
                 }
             );
-            for (reason, count, first) in &failed {
+            for (reason, count, first) in &self.failed {
                 eprintln!(
                     "  {count} × {reason} (e.g. point {first}: {})",
-                    study::point_text(&space, &points[*first])
+                    study::point_text(self.space, &self.points[*first])
                 );
             }
         }
-    };
-    let params_json: Vec<_> = space
-        .params
-        .iter()
-        .map(|p| json!({"name": p.name, "path": p.path, "prior": study::prior_text(p)}))
-        .collect();
-    match (sobol_design, morris_design) {
-        (Some(des), _) => {
-            let mut results: Vec<(usize, Indices)> = Vec::new();
-            let mut errors: Vec<String> = Vec::new();
-            for k in 0..OUTPUTS.len() {
-                match sobol::analyze(&des, &column(k), args.bootstrap, boot_seed) {
-                    Ok(ix) => results.push((k, ix)),
-                    Err(e) => errors.push(format!("{}: {e}", OUTPUTS[k].0)),
-                }
-            }
-            if results.is_empty() {
-                warn_failed();
-                return Err(format!("no output has indices: {}", errors.join("; ")).into());
-            }
-            if let Some(path) = &args.plot {
-                let panels = results
-                    .iter()
-                    .map(|(k, ix)| BarPanel {
-                        title: format!("{} ({})", OUTPUTS[*k].0, OUTPUTS[*k].1),
-                        labels: names.clone(),
-                        series: vec![("ST".into(), ix.total.clone()), ("S1".into(), ix.first.clone())],
-                    })
-                    .collect();
-                let fig = BarFigure {
-                    title: format!(
-                        "Sobol' indices of {} ({} base samples, 95 % bootstrap)",
-                        system.name, samples
-                    ),
-                    x_desc: "index".into(),
-                    panels,
-                };
-                render(path, &fig)?;
-                eprintln!("wrote {}", path.display());
-            }
-            if json {
-                let outs: Vec<_> = results
-                    .iter()
-                    .map(|(k, ix)| json!({"output": OUTPUTS[*k].0, "unit": OUTPUTS[*k].1, "indices": ix}))
-                    .collect();
-                let v = json!({
-                    "system": system.name, "method": "sobol", "samples": samples, "seed": args.seed,
-                    "bootstrap": args.bootstrap, "ci_level": sobol::CI_LEVEL, "params": params_json,
-                    "points": points.len(), "runs": points.len() * 2, "duration_s": duration,
-                    "failed_points": n_failed, "failed": failed_json, "outputs": outs,
-                    "output_errors": errors, "seconds": seconds,
-                });
-                super::print_pretty(&v)?;
-                warn_failed();
-                return Ok(());
-            }
-            println!(
-                "Sobol' indices of {}: {samples} base samples × ({d} + 2) = {} points × 2 mechanisms = {} runs of {} s, {:.1} s ({:.0} runs/s); seed {}, 95 % bootstrap intervals ({} resamples)",
-                system.name,
-                points.len(),
-                points.len() * 2,
-                units::eng(duration),
-                seconds,
-                (points.len() * 2) as f64 / seconds,
-                args.seed,
-                args.bootstrap
-            );
-            for (k, ix) in &results {
-                println!(
-                    "\n{} [{}]: mean {:.4}, SD {:.4}; {} base samples{}",
-                    OUTPUTS[*k].0,
-                    OUTPUTS[*k].1,
-                    ix.mean,
-                    ix.variance.sqrt(),
-                    ix.used,
-                    if ix.excluded > 0 {
-                        format!(" ({} left out: failed points)", ix.excluded)
-                    } else {
-                        String::new()
-                    }
-                );
-                let w = names.iter().map(|n| n.chars().count()).max().unwrap_or(4).max(9);
-                println!("  {:<w$}  {:<24}  {:<24}", "parameter", "S1 [95 % CI]", "ST [95 % CI]");
-                for i in 0..d {
-                    println!(
-                        "  {:<w$}  {:<24}  {:<24}",
-                        names[i],
-                        est(&ix.first[i]),
-                        est(&ix.total[i])
-                    );
-                }
-            }
-            for e in &errors {
-                println!("\n{e}");
-            }
-            warn_failed();
-        }
-        (None, Some(des)) => {
-            let mut results: Vec<(usize, Vec<Screening>)> = Vec::new();
-            let mut errors: Vec<String> = Vec::new();
-            for k in 0..OUTPUTS.len() {
-                match morris::analyze(&des, &column(k), args.bootstrap, boot_seed) {
-                    Ok(s) => results.push((k, s)),
-                    Err(e) => errors.push(format!("{}: {e}", OUTPUTS[k].0)),
-                }
-            }
-            if results.is_empty() {
-                warn_failed();
-                return Err(format!("no output has screening measures: {}", errors.join("; ")).into());
-            }
-            if let Some(path) = &args.plot {
-                let panels = results
-                    .iter()
-                    .map(|(k, s)| BarPanel {
-                        title: format!("{} (μ* in {} per range)", OUTPUTS[*k].0, OUTPUTS[*k].1),
-                        labels: names.clone(),
-                        series: vec![
-                            (
-                                "μ*".into(),
-                                s.iter()
-                                    .map(|s| Estimate {
-                                        value: s.mu_star,
-                                        lo: s.mu_star_lo,
-                                        hi: s.mu_star_hi,
-                                    })
-                                    .collect(),
-                            ),
-                            (
-                                "σ".into(),
-                                s.iter()
-                                    .map(|s| Estimate {
-                                        value: s.sigma,
-                                        lo: f64::NAN,
-                                        hi: f64::NAN,
-                                    })
-                                    .collect(),
-                            ),
-                        ],
-                    })
-                    .collect();
-                let fig = BarFigure {
-                    title: format!("Morris screening of {} ({} trajectories)", system.name, samples),
-                    x_desc: "elementary effect".into(),
-                    panels,
-                };
-                render(path, &fig)?;
-                eprintln!("wrote {}", path.display());
-            }
-            if json {
-                let outs: Vec<_> = results
-                    .iter()
-                    .map(|(k, s)| {
-                        let per: Vec<_> = names
-                            .iter()
-                            .zip(s)
-                            .map(|(n, s)| {
-                                json!({"param": n, "mu": s.mu, "mu_star": s.mu_star, "mu_star_lo": s.mu_star_lo,
-                                    "mu_star_hi": s.mu_star_hi, "sigma": s.sigma, "effects": s.effects})
-                            })
-                            .collect();
-                        json!({"output": OUTPUTS[*k].0, "unit": OUTPUTS[*k].1, "screening": per})
-                    })
-                    .collect();
-                let v = json!({
-                    "system": system.name, "method": "morris", "trajectories": samples, "levels": args.levels,
-                    "seed": args.seed, "bootstrap": args.bootstrap, "ci_level": sobol::CI_LEVEL,
-                    "params": params_json, "points": points.len(), "runs": points.len() * 2,
-                    "duration_s": duration, "failed_points": n_failed, "failed": failed_json,
-                    "outputs": outs, "output_errors": errors, "seconds": seconds,
-                });
-                super::print_pretty(&v)?;
-                warn_failed();
-                return Ok(());
-            }
-            println!(
-                "Morris screening of {}: {samples} trajectories × ({d} + 1) = {} points × 2 mechanisms = {} runs of {} s, {:.1} s; {} levels, seed {}; effects in output units per parameter range",
-                system.name,
-                points.len(),
-                points.len() * 2,
-                units::eng(duration),
-                seconds,
-                args.levels,
-                args.seed
-            );
-            for (k, s) in &results {
-                println!("\n{} [{}]:", OUTPUTS[*k].0, OUTPUTS[*k].1);
-                let w = names.iter().map(|n| n.chars().count()).max().unwrap_or(4).max(9);
-                println!(
-                    "  {:<w$}  {:>10}  {:<22}  {:>10}  {:>10}  effects",
-                    "parameter", "μ*", "μ* 95 % CI", "μ", "σ"
-                );
-                let mut order: Vec<usize> = (0..d).collect();
-                order.sort_by(|&a, &b| s[b].mu_star.total_cmp(&s[a].mu_star));
-                for i in order {
-                    let m = &s[i];
-                    println!(
-                        "  {:<w$}  {:>10.4}  {:<22}  {:>10.4}  {:>10.4}  {}",
-                        names[i],
-                        m.mu_star,
-                        format!("[{:.4}, {:.4}]", m.mu_star_lo, m.mu_star_hi),
-                        m.mu,
-                        m.sigma,
-                        m.effects
-                    );
-                }
-            }
-            for e in &errors {
-                println!("\n{e}");
-            }
-            warn_failed();
-        }
-        _ => unreachable!("one design is made"),
     }
+}
+
+/// An output as a heading names it: `f DIDO [Hz]`.
+fn output_heading(k: usize) -> String {
+    format!("{} [{}]", OUTPUTS[k].0, OUTPUTS[k].1)
+}
+
+/// Sobol' indices S1 and ST of each output, with their bootstrap intervals.
+fn sobol_report(r: &Report, des: &SaltelliDesign, samples: usize, json: bool) -> Result<()> {
+    let args = r.args;
+    let (results, errors) = r.analyze("indices", |column| {
+        sobol::analyze(des, column, args.bootstrap, u64::from(args.seed))
+    })?;
+    r.plot(
+        format!(
+            "Sobol' indices of {} ({} base samples, 95 % bootstrap)",
+            r.system, samples
+        ),
+        "index",
+        &results,
+        |k, ix| {
+            (
+                format!("{} ({})", OUTPUTS[k].0, OUTPUTS[k].1),
+                vec![("ST".into(), ix.total.clone()), ("S1".into(), ix.first.clone())],
+            )
+        },
+    )?;
+    if json {
+        return r.print_json(
+            [("method", json!("sobol")), ("samples", json!(samples))],
+            (&results, "indices", |ix| json!(ix)),
+            &errors,
+        );
+    }
+    let d = r.names.len();
+    println!(
+        "Sobol' indices of {}: {samples} base samples × ({d} + 2) = {} ({:.0} runs/s); seed {}, 95 % bootstrap intervals ({} resamples)",
+        r.system,
+        r.runs_text(),
+        r.runs() as f64 / r.seconds,
+        args.seed,
+        args.bootstrap
+    );
+    let w = r.name_width();
+    for (k, ix) in &results {
+        println!(
+            "\n{}: mean {:.4}, SD {:.4}; {} base samples{}",
+            output_heading(*k),
+            ix.mean,
+            ix.variance.sqrt(),
+            ix.used,
+            if ix.excluded > 0 {
+                format!(" ({} left out: failed points)", ix.excluded)
+            } else {
+                String::new()
+            }
+        );
+        println!("  {:<w$}  {:<24}  {:<24}", "parameter", "S1 [95 % CI]", "ST [95 % CI]");
+        for i in 0..d {
+            println!(
+                "  {:<w$}  {:<24}  {:<24}",
+                r.names[i],
+                est(&ix.first[i]),
+                est(&ix.total[i])
+            );
+        }
+    }
+    r.print_end(&errors);
+    Ok(())
+}
+
+/// Morris screening of each output: μ*, its bootstrap interval, μ and σ per parameter.
+fn morris_report(r: &Report, des: &MorrisDesign, samples: usize, json: bool) -> Result<()> {
+    let args = r.args;
+    let (results, errors) = r.analyze("screening measures", |column| {
+        morris::analyze(des, column, args.bootstrap, u64::from(args.seed))
+    })?;
+    r.plot(
+        format!("Morris screening of {} ({} trajectories)", r.system, samples),
+        "elementary effect",
+        &results,
+        |k, s| {
+            let mu_star = s
+                .iter()
+                .map(|s| Estimate {
+                    value: s.mu_star,
+                    lo: s.mu_star_lo,
+                    hi: s.mu_star_hi,
+                })
+                .collect();
+            let sigma = s
+                .iter()
+                .map(|s| Estimate {
+                    value: s.sigma,
+                    lo: f64::NAN,
+                    hi: f64::NAN,
+                })
+                .collect();
+            (
+                format!("{} (μ* in {} per range)", OUTPUTS[k].0, OUTPUTS[k].1),
+                vec![("μ*".into(), mu_star), ("σ".into(), sigma)],
+            )
+        },
+    )?;
+    if json {
+        let screening = |s: &Vec<Screening>| {
+            let per: Vec<_> = r
+                .names
+                .iter()
+                .zip(s)
+                .map(|(n, s)| {
+                    json!({"param": n, "mu": s.mu, "mu_star": s.mu_star, "mu_star_lo": s.mu_star_lo,
+                        "mu_star_hi": s.mu_star_hi, "sigma": s.sigma, "effects": s.effects})
+                })
+                .collect();
+            json!(per)
+        };
+        return r.print_json(
+            [
+                ("method", json!("morris")),
+                ("trajectories", json!(samples)),
+                ("levels", json!(args.levels)),
+            ],
+            (&results, "screening", screening),
+            &errors,
+        );
+    }
+    let d = r.names.len();
+    println!(
+        "Morris screening of {}: {samples} trajectories × ({d} + 1) = {}; {} levels, seed {}; effects in output units per parameter range",
+        r.system,
+        r.runs_text(),
+        args.levels,
+        args.seed
+    );
+    let w = r.name_width();
+    for (k, s) in &results {
+        println!("\n{}:", output_heading(*k));
+        println!(
+            "  {:<w$}  {:>10}  {:<22}  {:>10}  {:>10}  effects",
+            "parameter", "μ*", "μ* 95 % CI", "μ", "σ"
+        );
+        let mut order: Vec<usize> = (0..d).collect();
+        order.sort_by(|&a, &b| s[b].mu_star.total_cmp(&s[a].mu_star));
+        for i in order {
+            let m = &s[i];
+            println!(
+                "  {:<w$}  {:>10.4}  {:<22}  {:>10.4}  {:>10.4}  {}",
+                r.names[i],
+                m.mu_star,
+                format!("[{:.4}, {:.4}]", m.mu_star_lo, m.mu_star_hi),
+                m.mu,
+                m.sigma,
+                m.effects
+            );
+        }
+    }
+    r.print_end(&errors);
     Ok(())
 }
 
