@@ -122,6 +122,21 @@ fn study_of(system: &System, duration: Option<f64>, jobs: Option<u16>) -> Study<
     }
 }
 
+/// The points of a design: each of its unit-cube points mapped through the parameters' priors
+/// ([`sobol::value_at`]).
+fn design_points(space: &Space, unit: &[Vec<f64>]) -> std::result::Result<Vec<Vec<f64>>, String> {
+    unit.iter()
+        .map(|u| {
+            space
+                .params
+                .iter()
+                .zip(u)
+                .map(|(p, &u)| sobol::value_at(p, u).ok_or_else(|| format!("{}: no value at unit {u}", p.name)))
+                .collect()
+        })
+        .collect()
+}
+
 /// A point's values of the outputs, or why it counts as failed.
 fn point_values(o: &PointOutcome) -> std::result::Result<[f64; 6], String> {
     let rows = o.as_ref().map_err(Clone::clone)?;
@@ -220,17 +235,7 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
         Design::Sobol(des) => &des.unit,
         Design::Morris(des) => &des.unit,
     };
-    let points: Vec<Vec<f64>> = unit
-        .iter()
-        .map(|u| {
-            space
-                .params
-                .iter()
-                .zip(u)
-                .map(|(p, &u)| sobol::value_at(p, u).ok_or_else(|| format!("{}: no value at unit {u}", p.name)))
-                .collect::<std::result::Result<Vec<f64>, String>>()
-        })
-        .collect::<std::result::Result<_, _>>()?;
+    let points = design_points(&space, unit)?;
     let ran = study_of(&system, args.duration, args.jobs).run_space(&space, &points)?;
     let values: Vec<_> = ran.outcomes.iter().map(point_values).collect();
     let report = Report {
@@ -763,18 +768,7 @@ mod tests {
         space.add("p_high=60kPa..90kPa").unwrap();
         space.add("tank.volume=0.5L..2L").unwrap();
         let des = SaltelliDesign::new(2, 4, 1).unwrap();
-        let points: Vec<Vec<f64>> = des
-            .unit
-            .iter()
-            .map(|u| {
-                space
-                    .params
-                    .iter()
-                    .zip(u)
-                    .map(|(p, &u)| sobol::value_at(p, u).unwrap())
-                    .collect()
-            })
-            .collect();
+        let points = design_points(&space, &des.unit).unwrap();
         let ran = study_of(&system, None, Some(2)).run_space(&space, &points).unwrap();
         let values: Vec<_> = ran.outcomes.iter().map(point_values).collect();
         assert!(values.iter().all(|v| v.is_ok()), "{:?}", failures(&values));
