@@ -17,7 +17,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde_json::json;
 
-use super::study::{self, Study, space_of};
+use super::study::{self, Study, StudyRunArgs, space_of};
 use super::{Result, checked_mechanisms};
 use crate::plot::{Figure, render};
 use crate::units;
@@ -71,12 +71,8 @@ pub struct SensitivityArgs {
     /// Bootstrap resamples for the intervals
     #[arg(long, value_name = "N", default_value_t = 500)]
     pub bootstrap: usize,
-    /// Simulated time per run (s, ms, min) [default: the system's]
-    #[arg(long, value_name = "T", value_parser = units::duration_s)]
-    pub duration: Option<f64>,
-    /// Worker threads [default: the number of cores]
-    #[arg(long, short = 'j', value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
-    pub jobs: Option<u16>,
+    #[command(flatten)]
+    pub run: StudyRunArgs,
     /// Largest number of runs (points × 2 mechanisms), checked before any starts
     #[arg(long, value_name = "N", default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_runs: u64,
@@ -111,14 +107,13 @@ fn outputs_of(rows: &[ResultRow]) -> [f64; 6] {
 }
 
 /// The runs of a sensitivity study of `system`: every point runs DIDO and IEAR.
-fn study_of(system: &System, duration: Option<f64>, jobs: Option<u16>) -> Study<'_> {
+fn study_of(system: &System, run: StudyRunArgs) -> Study<'_> {
     Study {
         what: "sensitivity",
         noun: "points",
         system,
         mechanisms: &MECHANISMS,
-        duration,
-        jobs,
+        run,
     }
 }
 
@@ -236,7 +231,7 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
         Design::Morris(des) => &des.unit,
     };
     let points = design_points(&space, unit)?;
-    let ran = study_of(&system, args.duration, args.jobs).run_space(&space, &points)?;
+    let ran = study_of(&system, args.run).run_space(&space, &points)?;
     let values: Vec<_> = ran.outcomes.iter().map(point_values).collect();
     let report = Report {
         args,
@@ -769,7 +764,15 @@ mod tests {
         space.add("tank.volume=0.5L..2L").unwrap();
         let des = SaltelliDesign::new(2, 4, 1).unwrap();
         let points = design_points(&space, &des.unit).unwrap();
-        let ran = study_of(&system, None, Some(2)).run_space(&space, &points).unwrap();
+        let ran = study_of(
+            &system,
+            StudyRunArgs {
+                duration: None,
+                jobs: Some(2),
+            },
+        )
+        .run_space(&space, &points)
+        .unwrap();
         let values: Vec<_> = ran.outcomes.iter().map(point_values).collect();
         assert!(values.iter().all(|v| v.is_ok()), "{:?}", failures(&values));
         let f: Vec<Option<f64>> = values.iter().map(|v| v.as_ref().ok().map(|v| v[0])).collect();

@@ -8,6 +8,7 @@ use airloop_config::System;
 use airloop_control::Mechanism;
 use airloop_lab::ResultRow;
 use airloop_lab::study::{Param, PointOutcome, Prior, Runs, Space, evaluate_systems};
+use clap::Args;
 use serde_json::json;
 
 use super::Result;
@@ -34,8 +35,18 @@ pub(crate) fn check_runs(needed: Option<usize>, max_runs: u64, how: &str) -> Res
     Ok(())
 }
 
-/// A study's runs: every point runs each of `mechanisms` for `duration` (`--duration`, else
-/// the system's) on `jobs` threads (`--jobs`).
+/// How a study runs, as both studies take it.
+#[derive(Args, Debug, Clone, Copy)]
+pub struct StudyRunArgs {
+    /// Simulated time per run (s, ms, min) [default: the system's]
+    #[arg(long, value_name = "T", value_parser = units::duration_s)]
+    pub duration: Option<f64>,
+    /// Worker threads [default: the number of cores]
+    #[arg(long, short = 'j', value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
+    pub jobs: Option<u16>,
+}
+
+/// A study's runs: every point runs each of `mechanisms`, as `run` says.
 pub(crate) struct Study<'a> {
     /// The command, as the announcement names it.
     pub what: &'static str,
@@ -43,8 +54,7 @@ pub(crate) struct Study<'a> {
     pub noun: &'static str,
     pub system: &'a System,
     pub mechanisms: &'a [Mechanism],
-    pub duration: Option<f64>,
-    pub jobs: Option<u16>,
+    pub run: StudyRunArgs,
 }
 
 /// The outcomes of a study's points (in their order), the simulated time of a run and the
@@ -65,10 +75,10 @@ impl Study<'_> {
     {
         let runs = Runs {
             mechanisms: self.mechanisms.to_vec(),
-            duration_s: self.duration,
+            duration_s: self.run.duration,
             core_only: true,
         };
-        let duration_s = super::study_duration(self.system, self.duration)?;
+        let duration_s = super::study_duration(self.system, self.run.duration)?;
         eprintln!(
             "{} of {}: {} {} × {} mechanisms = {} runs of {} s",
             self.what,
@@ -80,7 +90,7 @@ impl Study<'_> {
             units::eng(duration_s)
         );
         let started = std::time::Instant::now();
-        let pool = super::worker_pool(self.jobs)?;
+        let pool = super::worker_pool(self.run.jobs)?;
         let bar = super::progress_bar(points.len() as u64, "points, {elapsed} elapsed, ~{eta} left");
         let cancel = AtomicBool::new(false);
         let outcomes = pool.install(|| evaluate_systems(points, &runs, &cancel, &|| bar.inc(1), &system_at));

@@ -12,7 +12,7 @@ use airloop_lab::study::uncertainty::{Gaussian, Paired, Summary, Welch, paired, 
 use clap::Args;
 use serde_json::json;
 
-use super::study::{self, Ran, Study, point_text, space_of};
+use super::study::{self, Ran, Study, StudyRunArgs, point_text, space_of};
 use super::{Result, checked_mechanisms, label, parse_mechanism};
 use crate::units;
 
@@ -65,12 +65,8 @@ pub struct UncertaintyArgs {
     /// Seed of the draws
     #[arg(long, value_name = "N", default_value_t = 1)]
     pub seed: u64,
-    /// Simulated time per run (s, ms, min) [default: the system's]
-    #[arg(long, value_name = "T", value_parser = units::duration_s)]
-    pub duration: Option<f64>,
-    /// Worker threads [default: the number of cores]
-    #[arg(long, short = 'j', value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
-    pub jobs: Option<u16>,
+    #[command(flatten)]
+    pub run: StudyRunArgs,
     /// Largest number of runs (draws × mechanisms), checked before any starts
     #[arg(long, value_name = "N", default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_runs: u64,
@@ -272,8 +268,7 @@ pub fn run(args: &UncertaintyArgs, json: bool) -> Result<()> {
         noun: "draws",
         system: &system,
         mechanisms: &mechanisms,
-        duration: args.duration,
-        jobs: args.jobs,
+        run: args.run,
     }
     .run(&draws, system_at)?;
     // values[m][k][draw]: NaN where the draw failed for that mechanism.
