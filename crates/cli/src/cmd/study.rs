@@ -1,6 +1,7 @@
 //! What `airloop sensitivity` and `airloop uncertainty` share: a system's parameter space,
-//! the bound on a study's runs, running its points (announced, on worker threads, timed),
-//! why a point counts as failed, and a point's values as the file would hold them.
+//! the bound on a study's runs, its --duration and --jobs, running its points (announced, on
+//! worker threads, timed), why a run counts as failed, and a point's values as the file would
+//! hold them.
 
 use std::sync::atomic::AtomicBool;
 
