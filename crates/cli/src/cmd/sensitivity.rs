@@ -4,23 +4,23 @@
 //! against DIDO is an output of the same runs.
 
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
 
 use airloop_config::System;
 use airloop_control::Mechanism;
 use airloop_lab::ResultRow;
 use airloop_lab::study::morris::{self, MorrisDesign, Screening};
-use airloop_lab::study::sobol::{self, Estimate, Indices, SaltelliDesign};
-use airloop_lab::study::{PointOutcome, Prior, Runs, Space, evaluate_systems};
+use airloop_lab::study::sobol::{self, Estimate, SaltelliDesign};
+use airloop_lab::study::{PointOutcome, Prior, Space};
 use clap::{Args, ValueEnum};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use serde_json::json;
 
+use super::study::{self, Study, StudyRunArgs, space_of};
 use super::{Result, checked_mechanisms};
 use crate::plot::{Figure, render};
-use crate::{systems, units};
+use crate::units;
 
 const EXAMPLES: &str = "\
 Examples:
@@ -71,12 +71,8 @@ pub struct SensitivityArgs {
     /// Bootstrap resamples for the intervals
     #[arg(long, value_name = "N", default_value_t = 500)]
     pub bootstrap: usize,
-    /// Simulated time per run (s, ms, min) [default: the system's]
-    #[arg(long, value_name = "T", value_parser = units::duration_s)]
-    pub duration: Option<f64>,
-    /// Worker threads [default: the number of cores]
-    #[arg(long, short = 'j', value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
-    pub jobs: Option<u16>,
+    #[command(flatten)]
+    pub run: StudyRunArgs,
     /// Largest number of runs (points × 2 mechanisms), checked before any starts
     #[arg(long, value_name = "N", default_value_t = 20_000, value_parser = clap::value_parser!(u64).range(1..))]
     pub max_runs: u64,
@@ -110,52 +106,37 @@ fn outputs_of(rows: &[ResultRow]) -> [f64; 6] {
     ]
 }
 
-/// The space of SYSTEM (its file's text, or the embedded one's) and the resolved system.
-pub(crate) fn space_of(name_or_path: &str) -> Result<(Space, System)> {
-    let system = systems::load(name_or_path)?;
-    let (text, label) = airloop_config::load_text(name_or_path).map_err(|e| e.to_string())?;
-    let space = Space::new(&text, &label).map_err(|e| e.to_string())?;
-    Ok((space, system))
+/// The runs of a sensitivity study of `system`: every point runs DIDO and IEAR.
+fn study_of(system: &System, run: StudyRunArgs) -> Study<'_> {
+    Study {
+        what: "sensitivity",
+        noun: "points",
+        system,
+        mechanisms: &MECHANISMS,
+        run,
+    }
 }
 
-/// Runs `points` on `jobs` threads, `runs` per point, each point's system made by
-/// `system_at`; a progress bar on a terminal counts the points started.
-pub(crate) fn run_study<F>(
-    points: &[Vec<f64>],
-    runs: &Runs,
-    jobs: Option<u16>,
-    system_at: F,
-) -> Result<Vec<PointOutcome>>
-where
-    F: Fn(&[f64]) -> std::result::Result<System, String> + Sync,
-{
-    let pool = super::worker_pool(jobs)?;
-    let bar = super::progress_bar(points.len() as u64, "points, {elapsed} elapsed, ~{eta} left");
-    let cancel = AtomicBool::new(false);
-    let out = pool.install(|| evaluate_systems(points, runs, &cancel, &|| bar.inc(1), &system_at));
-    bar.finish_and_clear();
-    Ok(out)
-}
-
-/// [`run_study`] over the points of `space`.
-pub(crate) fn run_points(
-    space: &Space,
-    points: &[Vec<f64>],
-    runs: &Runs,
-    jobs: Option<u16>,
-) -> Result<Vec<PointOutcome>> {
-    run_study(points, runs, jobs, |x| space.system_at(x).map_err(|e| e.to_string()))
+/// The points of a design: each of its unit-cube points mapped through the parameters' priors
+/// ([`sobol::value_at`]).
+fn design_points(space: &Space, unit: &[Vec<f64>]) -> std::result::Result<Vec<Vec<f64>>, String> {
+    unit.iter()
+        .map(|u| {
+            space
+                .params
+                .iter()
+                .zip(u)
+                .map(|(p, &u)| sobol::value_at(p, u).ok_or_else(|| format!("{}: no value at unit {u}", p.name)))
+                .collect()
+        })
+        .collect()
 }
 
 /// A point's values of the outputs, or why it counts as failed.
 fn point_values(o: &PointOutcome) -> std::result::Result<[f64; 6], String> {
     let rows = o.as_ref().map_err(Clone::clone)?;
     if let Some(r) = rows.iter().find(|r| !r.steady) {
-        return Err(format!(
-            "{}: not steady ({})",
-            r.mechanism,
-            r.note.as_deref().unwrap_or("no steady window")
-        ));
+        return Err(study::unsteady_reason(r));
     }
     let v = outputs_of(rows);
     if let Some(k) = v.iter().position(|x| !x.is_finite()) {
@@ -226,15 +207,12 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
         Method::Morris => samples.checked_mul(d + 1),
     };
     let runs_needed = n_points.and_then(|n| n.checked_mul(MECHANISMS.len()));
-    if runs_needed.is_none_or(|n| n as u64 > args.max_runs) {
-        return Err(format!(
-            "the study needs {} runs ({samples} samples, {d} parameters, 2 mechanisms); at most {} are allowed: use fewer samples or raise the limit with --max-runs N",
-            runs_needed.map_or("more than 2^64".into(), |n| n.to_string()),
-            args.max_runs
-        )
-        .into());
-    }
-    let (unit, sobol_design, morris_design) = match args.method {
+    study::check_runs(
+        runs_needed,
+        args.max_runs,
+        &format!("{samples} samples, {d} parameters, 2 mechanisms"),
+    )?;
+    let design = match args.method {
         Method::Sobol => {
             let des = SaltelliDesign::new(d, samples, args.seed)?;
             if !samples.is_power_of_two() {
@@ -244,354 +222,382 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
                     samples.next_power_of_two()
                 );
             }
-            (des.unit.clone(), Some(des), None)
+            Design::Sobol(des)
         }
-        Method::Morris => {
-            let des = MorrisDesign::new(d, samples, args.levels, u64::from(args.seed))?;
-            (des.unit.clone(), None, Some(des))
-        }
+        Method::Morris => Design::Morris(MorrisDesign::new(d, samples, args.levels, u64::from(args.seed))?),
     };
-    let points: Vec<Vec<f64>> = unit
-        .iter()
-        .map(|u| {
-            space
-                .params
+    let unit = match &design {
+        Design::Sobol(des) => &des.unit,
+        Design::Morris(des) => &des.unit,
+    };
+    let points = design_points(&space, unit)?;
+    let ran = study_of(&system, args.run).run_space(&space, &points)?;
+    let values: Vec<_> = ran.outcomes.iter().map(point_values).collect();
+    let report = Report {
+        args,
+        system: &system.name,
+        space: &space,
+        points: &points,
+        names: space.params.iter().map(|p| p.name.clone()).collect(),
+        failed: failures(&values),
+        values,
+        duration: ran.duration_s,
+        seconds: ran.seconds,
+    };
+    match &design {
+        Design::Sobol(des) => sobol_report(&report, des, samples, json),
+        Design::Morris(des) => morris_report(&report, des, samples, json),
+    }
+}
+
+/// Each output's result, with the output's index in [`OUTPUTS`].
+type PerOutput<T> = Vec<(usize, T)>;
+
+/// The design of a study, by its method.
+enum Design {
+    Sobol(SaltelliDesign),
+    Morris(MorrisDesign),
+}
+
+/// What the Sobol' and Morris reports share: the study as it ran, its failed points, and the
+/// pieces both write (each output's analysis, the bar chart, the JSON's fields, the warning).
+struct Report<'a> {
+    args: &'a SensitivityArgs,
+    system: &'a str,
+    space: &'a Space,
+    points: &'a [Vec<f64>],
+    names: Vec<String>,
+    /// Each point's outputs, or why it failed.
+    values: Vec<std::result::Result<[f64; 6], String>>,
+    /// [`failures`] of `values`.
+    failed: Vec<(String, usize, usize)>,
+    /// Simulated time per run, s.
+    duration: f64,
+    /// Wall-clock time of the runs, s.
+    seconds: f64,
+}
+
+impl Report<'_> {
+    fn n_failed(&self) -> usize {
+        self.failed.iter().map(|f| f.1).sum()
+    }
+
+    fn runs(&self) -> usize {
+        self.points.len() * MECHANISMS.len()
+    }
+
+    /// `analyze` of each output's values (`None` at a failed point), with the outputs it
+    /// fails for as `output: why`; an error naming them all when no output has `what`.
+    fn analyze<T, E: std::fmt::Display>(
+        &self,
+        what: &str,
+        analyze: impl Fn(&[Option<f64>]) -> std::result::Result<T, E>,
+    ) -> Result<(PerOutput<T>, Vec<String>)> {
+        let mut results = Vec::new();
+        let mut errors = Vec::new();
+        for k in 0..OUTPUTS.len() {
+            let column: Vec<Option<f64>> = self.values.iter().map(|v| v.as_ref().ok().map(|v| v[k])).collect();
+            match analyze(&column) {
+                Ok(r) => results.push((k, r)),
+                Err(e) => errors.push(format!("{}: {e}", OUTPUTS[k].0)),
+            }
+        }
+        if results.is_empty() {
+            self.warn_failed();
+            return Err(format!("no output has {what}: {}", errors.join("; ")).into());
+        }
+        Ok((results, errors))
+    }
+
+    /// The bar chart at `--plot`, when it is given: under `title`, a panel per output of
+    /// `results`, its title and series made by `panel`.
+    fn plot<T>(
+        &self,
+        title: String,
+        x_desc: &str,
+        results: &PerOutput<T>,
+        panel: impl Fn(usize, &T) -> (String, Vec<(String, Vec<Estimate>)>),
+    ) -> Result<()> {
+        if let Some(path) = &self.args.plot {
+            let panels = results
                 .iter()
-                .zip(u)
-                .map(|(p, &u)| sobol::value_at(p, u).ok_or_else(|| format!("{}: no value at unit {u}", p.name)))
-                .collect::<std::result::Result<Vec<f64>, String>>()
-        })
-        .collect::<std::result::Result<_, _>>()?;
-    let runs = Runs {
-        mechanisms: MECHANISMS.to_vec(),
-        duration_s: args.duration,
-        core_only: true,
-    };
-    let duration = super::study_duration(&system, args.duration)?;
-    eprintln!(
-        "sensitivity of {}: {} points × 2 mechanisms = {} runs of {} s",
-        system.name,
-        points.len(),
-        points.len() * 2,
-        units::eng(duration)
-    );
-    let started = std::time::Instant::now();
-    let outcomes = run_points(&space, &points, &runs, args.jobs)?;
-    let seconds = started.elapsed().as_secs_f64();
-    let values: Vec<_> = outcomes.iter().map(point_values).collect();
-    let failed = failures(&values);
-    let n_failed: usize = failed.iter().map(|f| f.1).sum();
-    let column = |k: usize| -> Vec<Option<f64>> { values.iter().map(|v| v.as_ref().ok().map(|v| v[k])).collect() };
-    let boot_seed = u64::from(args.seed);
-    let names: Vec<String> = space.params.iter().map(|p| p.name.clone()).collect();
-    let failed_json: Vec<_> = failed
-        .iter()
-        .map(|(reason, count, first)| {
-            json!({"reason": reason, "points": count, "first_point": first, "at": points_json(&space, &points[*first])})
-        })
-        .collect();
-    let warn_failed = || {
+                .map(|(k, x)| {
+                    let (title, series) = panel(*k, x);
+                    BarPanel {
+                        title,
+                        labels: self.names.clone(),
+                        series,
+                    }
+                })
+                .collect();
+            let fig = BarFigure {
+                title,
+                x_desc: x_desc.into(),
+                panels,
+            };
+            render(path, &fig)?;
+            eprintln!("wrote {}", path.display());
+        }
+        Ok(())
+    }
+
+    /// The `--json` report: the fields of every method, the method's `own`, each output's
+    /// result (`outputs`: the results, the key of a result and its JSON) and the outputs
+    /// without (`errors`); then the warning.
+    fn print_json<T>(
+        &self,
+        own: impl IntoIterator<Item = (&'static str, serde_json::Value)>,
+        (results, key, result_json): (&PerOutput<T>, &str, impl Fn(&T) -> serde_json::Value),
+        errors: &[String],
+    ) -> Result<()> {
+        let outputs: Vec<_> = results
+            .iter()
+            .map(|(k, x)| json!({"output": OUTPUTS[*k].0, "unit": OUTPUTS[*k].1, key: result_json(x)}))
+            .collect();
+        let params: Vec<_> = self
+            .space
+            .params
+            .iter()
+            .map(|p| json!({"name": p.name, "path": p.path, "prior": study::prior_text(p)}))
+            .collect();
+        let failed: Vec<_> = self
+            .failed
+            .iter()
+            .map(|(reason, count, first)| {
+                json!({"reason": reason, "points": count, "first_point": first,
+                    "at": study::point_json(self.space, &self.points[*first])})
+            })
+            .collect();
+        let common = [
+            ("system", json!(self.system)),
+            ("seed", json!(self.args.seed)),
+            ("bootstrap", json!(self.args.bootstrap)),
+            ("ci_level", json!(sobol::CI_LEVEL)),
+            ("params", json!(params)),
+            ("points", json!(self.points.len())),
+            ("runs", json!(self.runs())),
+            ("duration_s", json!(self.duration)),
+            ("failed_points", json!(self.n_failed())),
+            ("failed", json!(failed)),
+            ("outputs", json!(outputs)),
+            ("output_errors", json!(errors)),
+            ("seconds", json!(self.seconds)),
+        ];
+        let v: serde_json::Map<String, serde_json::Value> =
+            common.into_iter().chain(own).map(|(k, x)| (k.to_string(), x)).collect();
+        super::print_pretty(&v)?;
+        self.warn_failed();
+        Ok(())
+    }
+
+    /// The text header's account of the runs: `N points × 2 mechanisms = R runs of T s, S s`.
+    fn runs_text(&self) -> String {
+        format!(
+            "{} points × 2 mechanisms = {} runs of {} s, {:.1} s",
+            self.points.len(),
+            self.runs(),
+            units::eng(self.duration),
+            self.seconds
+        )
+    }
+
+    /// The width of a table's parameter column.
+    fn name_width(&self) -> usize {
+        self.names.iter().map(|n| n.chars().count()).max().unwrap_or(4).max(9)
+    }
+
+    /// The text report's end: the outputs without results, then the warning.
+    fn print_end(&self, errors: &[String]) {
+        for e in errors {
+            println!("\n{e}");
+        }
+        self.warn_failed();
+    }
+
+    /// The failed points on stderr, grouped by kind, each kind with a point it failed at.
+    fn warn_failed(&self) {
+        let n_failed = self.n_failed();
         if n_failed > 0 {
             eprintln!(
                 "warning: {n_failed} of {} points failed and are left out{}:",
-                points.len(),
-                if args.method == Method::Sobol {
+                self.points.len(),
+                if self.args.method == Method::Sobol {
                     " (with the rest of their base samples)"
                 } else {
                     " (with the effects that touch them)"
                 }
             );
-            for (reason, count, first) in &failed {
+            for (reason, count, first) in &self.failed {
                 eprintln!(
                     "  {count} × {reason} (e.g. point {first}: {})",
-                    point_text(&space, &points[*first])
+                    study::point_text(self.space, &self.points[*first])
                 );
             }
         }
-    };
-    let params_json: Vec<_> = space
-        .params
-        .iter()
-        .map(|p| json!({"name": p.name, "path": p.path, "prior": prior_text(p)}))
-        .collect();
-    match (sobol_design, morris_design) {
-        (Some(des), _) => {
-            let mut results: Vec<(usize, Indices)> = Vec::new();
-            let mut errors: Vec<String> = Vec::new();
-            for k in 0..OUTPUTS.len() {
-                match sobol::analyze(&des, &column(k), args.bootstrap, boot_seed) {
-                    Ok(ix) => results.push((k, ix)),
-                    Err(e) => errors.push(format!("{}: {e}", OUTPUTS[k].0)),
-                }
-            }
-            if results.is_empty() {
-                warn_failed();
-                return Err(format!("no output has indices: {}", errors.join("; ")).into());
-            }
-            if let Some(path) = &args.plot {
-                let panels = results
-                    .iter()
-                    .map(|(k, ix)| BarPanel {
-                        title: format!("{} ({})", OUTPUTS[*k].0, OUTPUTS[*k].1),
-                        labels: names.clone(),
-                        series: vec![("ST".into(), ix.total.clone()), ("S1".into(), ix.first.clone())],
-                    })
-                    .collect();
-                let fig = BarFigure {
-                    title: format!(
-                        "Sobol' indices of {} ({} base samples, 95 % bootstrap)",
-                        system.name, samples
-                    ),
-                    x_desc: "index".into(),
-                    panels,
-                };
-                render(path, &fig)?;
-                eprintln!("wrote {}", path.display());
-            }
-            if json {
-                let outs: Vec<_> = results
-                    .iter()
-                    .map(|(k, ix)| json!({"output": OUTPUTS[*k].0, "unit": OUTPUTS[*k].1, "indices": ix}))
-                    .collect();
-                let v = json!({
-                    "system": system.name, "method": "sobol", "samples": samples, "seed": args.seed,
-                    "bootstrap": args.bootstrap, "ci_level": sobol::CI_LEVEL, "params": params_json,
-                    "points": points.len(), "runs": points.len() * 2, "duration_s": duration,
-                    "failed_points": n_failed, "failed": failed_json, "outputs": outs,
-                    "output_errors": errors, "seconds": seconds,
-                });
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&v).map_err(|e| format!("cannot write JSON: {e}"))?
-                );
-                warn_failed();
-                return Ok(());
-            }
-            println!(
-                "Sobol' indices of {}: {samples} base samples × ({d} + 2) = {} points × 2 mechanisms = {} runs of {} s, {:.1} s ({:.0} runs/s); seed {}, 95 % bootstrap intervals ({} resamples)",
-                system.name,
-                points.len(),
-                points.len() * 2,
-                units::eng(duration),
-                seconds,
-                (points.len() * 2) as f64 / seconds,
-                args.seed,
-                args.bootstrap
-            );
-            for (k, ix) in &results {
-                println!(
-                    "\n{} [{}]: mean {:.4}, SD {:.4}; {} base samples{}",
-                    OUTPUTS[*k].0,
-                    OUTPUTS[*k].1,
-                    ix.mean,
-                    ix.variance.sqrt(),
-                    ix.used,
-                    if ix.excluded > 0 {
-                        format!(" ({} left out: failed points)", ix.excluded)
-                    } else {
-                        String::new()
-                    }
-                );
-                let w = names.iter().map(|n| n.chars().count()).max().unwrap_or(4).max(9);
-                println!("  {:<w$}  {:<24}  {:<24}", "parameter", "S1 [95 % CI]", "ST [95 % CI]");
-                for i in 0..d {
-                    println!(
-                        "  {:<w$}  {:<24}  {:<24}",
-                        names[i],
-                        est(&ix.first[i]),
-                        est(&ix.total[i])
-                    );
-                }
-            }
-            for e in &errors {
-                println!("\n{e}");
-            }
-            warn_failed();
-        }
-        (None, Some(des)) => {
-            let mut results: Vec<(usize, Vec<Screening>)> = Vec::new();
-            let mut errors: Vec<String> = Vec::new();
-            for k in 0..OUTPUTS.len() {
-                match morris::analyze(&des, &column(k), args.bootstrap, boot_seed) {
-                    Ok(s) => results.push((k, s)),
-                    Err(e) => errors.push(format!("{}: {e}", OUTPUTS[k].0)),
-                }
-            }
-            if results.is_empty() {
-                warn_failed();
-                return Err(format!("no output has screening measures: {}", errors.join("; ")).into());
-            }
-            if let Some(path) = &args.plot {
-                let panels = results
-                    .iter()
-                    .map(|(k, s)| BarPanel {
-                        title: format!("{} (μ* in {} per range)", OUTPUTS[*k].0, OUTPUTS[*k].1),
-                        labels: names.clone(),
-                        series: vec![
-                            (
-                                "μ*".into(),
-                                s.iter()
-                                    .map(|s| Estimate {
-                                        value: s.mu_star,
-                                        lo: s.mu_star_lo,
-                                        hi: s.mu_star_hi,
-                                    })
-                                    .collect(),
-                            ),
-                            (
-                                "σ".into(),
-                                s.iter()
-                                    .map(|s| Estimate {
-                                        value: s.sigma,
-                                        lo: f64::NAN,
-                                        hi: f64::NAN,
-                                    })
-                                    .collect(),
-                            ),
-                        ],
-                    })
-                    .collect();
-                let fig = BarFigure {
-                    title: format!("Morris screening of {} ({} trajectories)", system.name, samples),
-                    x_desc: "elementary effect".into(),
-                    panels,
-                };
-                render(path, &fig)?;
-                eprintln!("wrote {}", path.display());
-            }
-            if json {
-                let outs: Vec<_> = results
-                    .iter()
-                    .map(|(k, s)| {
-                        let per: Vec<_> = names
-                            .iter()
-                            .zip(s)
-                            .map(|(n, s)| {
-                                json!({"param": n, "mu": s.mu, "mu_star": s.mu_star, "mu_star_lo": s.mu_star_lo,
-                                    "mu_star_hi": s.mu_star_hi, "sigma": s.sigma, "effects": s.effects})
-                            })
-                            .collect();
-                        json!({"output": OUTPUTS[*k].0, "unit": OUTPUTS[*k].1, "screening": per})
-                    })
-                    .collect();
-                let v = json!({
-                    "system": system.name, "method": "morris", "trajectories": samples, "levels": args.levels,
-                    "seed": args.seed, "bootstrap": args.bootstrap, "ci_level": sobol::CI_LEVEL,
-                    "params": params_json, "points": points.len(), "runs": points.len() * 2,
-                    "duration_s": duration, "failed_points": n_failed, "failed": failed_json,
-                    "outputs": outs, "output_errors": errors, "seconds": seconds,
-                });
-                println!(
-                    "{}",
-                    serde_json::to_string_pretty(&v).map_err(|e| format!("cannot write JSON: {e}"))?
-                );
-                warn_failed();
-                return Ok(());
-            }
-            println!(
-                "Morris screening of {}: {samples} trajectories × ({d} + 1) = {} points × 2 mechanisms = {} runs of {} s, {:.1} s; {} levels, seed {}; effects in output units per parameter range",
-                system.name,
-                points.len(),
-                points.len() * 2,
-                units::eng(duration),
-                seconds,
-                args.levels,
-                args.seed
-            );
-            for (k, s) in &results {
-                println!("\n{} [{}]:", OUTPUTS[*k].0, OUTPUTS[*k].1);
-                let w = names.iter().map(|n| n.chars().count()).max().unwrap_or(4).max(9);
-                println!(
-                    "  {:<w$}  {:>10}  {:<22}  {:>10}  {:>10}  effects",
-                    "parameter", "μ*", "μ* 95 % CI", "μ", "σ"
-                );
-                let mut order: Vec<usize> = (0..d).collect();
-                order.sort_by(|&a, &b| s[b].mu_star.total_cmp(&s[a].mu_star));
-                for i in order {
-                    let m = &s[i];
-                    println!(
-                        "  {:<w$}  {:>10.4}  {:<22}  {:>10.4}  {:>10.4}  {}",
-                        names[i],
-                        m.mu_star,
-                        format!("[{:.4}, {:.4}]", m.mu_star_lo, m.mu_star_hi),
-                        m.mu,
-                        m.sigma,
-                        m.effects
-                    );
-                }
-            }
-            for e in &errors {
-                println!("\n{e}");
-            }
-            warn_failed();
-        }
-        _ => unreachable!("one design is made"),
     }
+}
+
+/// An output as a heading names it: `f DIDO [Hz]`.
+fn output_heading(k: usize) -> String {
+    format!("{} [{}]", OUTPUTS[k].0, OUTPUTS[k].1)
+}
+
+/// Sobol' indices S1 and ST of each output, with their bootstrap intervals.
+fn sobol_report(r: &Report, des: &SaltelliDesign, samples: usize, json: bool) -> Result<()> {
+    let args = r.args;
+    let (results, errors) = r.analyze("indices", |column| {
+        sobol::analyze(des, column, args.bootstrap, u64::from(args.seed))
+    })?;
+    r.plot(
+        format!(
+            "Sobol' indices of {} ({} base samples, 95 % bootstrap)",
+            r.system, samples
+        ),
+        "index",
+        &results,
+        |k, ix| {
+            (
+                format!("{} ({})", OUTPUTS[k].0, OUTPUTS[k].1),
+                vec![("ST".into(), ix.total.clone()), ("S1".into(), ix.first.clone())],
+            )
+        },
+    )?;
+    if json {
+        return r.print_json(
+            [("method", json!("sobol")), ("samples", json!(samples))],
+            (&results, "indices", |ix| json!(ix)),
+            &errors,
+        );
+    }
+    let d = r.names.len();
+    println!(
+        "Sobol' indices of {}: {samples} base samples × ({d} + 2) = {} ({:.0} runs/s); seed {}, 95 % bootstrap intervals ({} resamples)",
+        r.system,
+        r.runs_text(),
+        r.runs() as f64 / r.seconds,
+        args.seed,
+        args.bootstrap
+    );
+    let w = r.name_width();
+    for (k, ix) in &results {
+        println!(
+            "\n{}: mean {:.4}, SD {:.4}; {} base samples{}",
+            output_heading(*k),
+            ix.mean,
+            ix.variance.sqrt(),
+            ix.used,
+            if ix.excluded > 0 {
+                format!(" ({} left out: failed points)", ix.excluded)
+            } else {
+                String::new()
+            }
+        );
+        println!("  {:<w$}  {:<24}  {:<24}", "parameter", "S1 [95 % CI]", "ST [95 % CI]");
+        for i in 0..d {
+            println!(
+                "  {:<w$}  {:<24}  {:<24}",
+                r.names[i],
+                est(&ix.first[i]),
+                est(&ix.total[i])
+            );
+        }
+    }
+    r.print_end(&errors);
+    Ok(())
+}
+
+/// Morris screening of each output: μ*, its bootstrap interval, μ and σ per parameter.
+fn morris_report(r: &Report, des: &MorrisDesign, samples: usize, json: bool) -> Result<()> {
+    let args = r.args;
+    let (results, errors) = r.analyze("screening measures", |column| {
+        morris::analyze(des, column, args.bootstrap, u64::from(args.seed))
+    })?;
+    r.plot(
+        format!("Morris screening of {} ({} trajectories)", r.system, samples),
+        "elementary effect",
+        &results,
+        |k, s| {
+            let mu_star = s
+                .iter()
+                .map(|s| Estimate {
+                    value: s.mu_star,
+                    lo: s.mu_star_lo,
+                    hi: s.mu_star_hi,
+                })
+                .collect();
+            let sigma = s
+                .iter()
+                .map(|s| Estimate {
+                    value: s.sigma,
+                    lo: f64::NAN,
+                    hi: f64::NAN,
+                })
+                .collect();
+            (
+                format!("{} (μ* in {} per range)", OUTPUTS[k].0, OUTPUTS[k].1),
+                vec![("μ*".into(), mu_star), ("σ".into(), sigma)],
+            )
+        },
+    )?;
+    if json {
+        let screening = |s: &Vec<Screening>| {
+            let per: Vec<_> = r
+                .names
+                .iter()
+                .zip(s)
+                .map(|(n, s)| {
+                    json!({"param": n, "mu": s.mu, "mu_star": s.mu_star, "mu_star_lo": s.mu_star_lo,
+                        "mu_star_hi": s.mu_star_hi, "sigma": s.sigma, "effects": s.effects})
+                })
+                .collect();
+            json!(per)
+        };
+        return r.print_json(
+            [
+                ("method", json!("morris")),
+                ("trajectories", json!(samples)),
+                ("levels", json!(args.levels)),
+            ],
+            (&results, "screening", screening),
+            &errors,
+        );
+    }
+    let d = r.names.len();
+    println!(
+        "Morris screening of {}: {samples} trajectories × ({d} + 1) = {}; {} levels, seed {}; effects in output units per parameter range",
+        r.system,
+        r.runs_text(),
+        args.levels,
+        args.seed
+    );
+    let w = r.name_width();
+    for (k, s) in &results {
+        println!("\n{}:", output_heading(*k));
+        println!(
+            "  {:<w$}  {:>10}  {:<22}  {:>10}  {:>10}  effects",
+            "parameter", "μ*", "μ* 95 % CI", "μ", "σ"
+        );
+        let mut order: Vec<usize> = (0..d).collect();
+        order.sort_by(|&a, &b| s[b].mu_star.total_cmp(&s[a].mu_star));
+        for i in order {
+            let m = &s[i];
+            println!(
+                "  {:<w$}  {:>10.4}  {:<22}  {:>10.4}  {:>10.4}  {}",
+                r.names[i],
+                m.mu_star,
+                format!("[{:.4}, {:.4}]", m.mu_star_lo, m.mu_star_hi),
+                m.mu,
+                m.sigma,
+                m.effects
+            );
+        }
+    }
+    r.print_end(&errors);
     Ok(())
 }
 
 fn est(e: &Estimate) -> String {
     format!("{:.3} [{:.3}, {:.3}]", e.value, e.lo, e.hi)
-}
-
-/// A prior as the user would write it, in SI.
-fn prior_text(p: &airloop_lab::study::Param) -> String {
-    match &p.prior {
-        Prior::Uniform { lo, hi } => format!("{}..{}", text_or(p, *lo), text_or(p, *hi)),
-        Prior::Normal { mean, sd } => format!("normal({}, {sd:e} SI)", text_or(p, *mean)),
-        Prior::Choice(o) => o.join("|"),
-    }
-}
-
-/// `x` as a file could hold it, to 6 significant digits (a design's values carry the
-/// sequence's 24 bits, which a reader does not need), in the unit people write it in:
-/// pressures in kPa, volumes in L or mL, times in ms below a second; other quantities in SI.
-fn text_or(p: &airloop_lab::study::Param, x: f64) -> String {
-    use airloop_config::units::Dimension;
-    let round6 = |v: f64| {
-        if v != 0.0 && v.is_finite() {
-            let scale = 10f64.powi(5 - v.abs().log10().floor() as i32);
-            (v * scale).round() / scale
-        } else {
-            v
-        }
-    };
-    let scaled = match p.dimension {
-        Some(Dimension::Pressure | Dimension::PressureDifference) => Some((1e3, "kPa")),
-        Some(Dimension::Volume) if x.abs() >= 1e-4 => Some((1e-3, "L")),
-        Some(Dimension::Volume) => Some((1e-6, "mL")),
-        Some(Dimension::Time) if x.abs() < 1.0 => Some((1e-3, "ms")),
-        _ => None,
-    };
-    match scaled {
-        Some((per, unit)) => {
-            let abs = if p.absolute { " abs" } else { "" };
-            format!("{} {unit}{abs}", round6(x / per))
-        }
-        None if p.dimension.is_some() => p.text(round6(x)).unwrap_or_else(|_| format!("{x}")),
-        None => p.text(x).unwrap_or_else(|_| format!("{x}")),
-    }
-}
-
-/// `name = value, ...` of a point, as the file would hold the values.
-pub(crate) fn point_text(space: &Space, x: &[f64]) -> String {
-    space
-        .params
-        .iter()
-        .zip(x)
-        .map(|(p, &v)| format!("{} = {}", p.name, text_or(p, v)))
-        .collect::<Vec<_>>()
-        .join(", ")
-}
-
-fn points_json(space: &Space, x: &[f64]) -> serde_json::Value {
-    let m: serde_json::Map<String, serde_json::Value> = space
-        .params
-        .iter()
-        .zip(x)
-        .map(|(p, &v)| (p.name.clone(), json!(text_or(p, v))))
-        .collect();
-    serde_json::Value::Object(m)
 }
 
 /// One panel of horizontal bars: a group of bars per label (one per series), each with its
@@ -753,29 +759,21 @@ mod tests {
     fn a_sobol_study_of_the_model_runs_and_reports_its_failed_points() {
         // Few points: the plumbing, not the numbers (16 points × 2 runs of the system's 60 s;
         // at 30 s the Double Bellows' IEAR is still in its tank transient, not steady).
-        let (mut space, _) = space_of("double_bellows").unwrap();
+        let (mut space, system) = space_of("double_bellows").unwrap();
         space.add("p_high=60kPa..90kPa").unwrap();
         space.add("tank.volume=0.5L..2L").unwrap();
         let des = SaltelliDesign::new(2, 4, 1).unwrap();
-        let points: Vec<Vec<f64>> = des
-            .unit
-            .iter()
-            .map(|u| {
-                space
-                    .params
-                    .iter()
-                    .zip(u)
-                    .map(|(p, &u)| sobol::value_at(p, u).unwrap())
-                    .collect()
-            })
-            .collect();
-        let runs = Runs {
-            mechanisms: MECHANISMS.to_vec(),
-            duration_s: None,
-            core_only: true,
-        };
-        let out = run_points(&space, &points, &runs, Some(2)).unwrap();
-        let values: Vec<_> = out.iter().map(point_values).collect();
+        let points = design_points(&space, &des.unit).unwrap();
+        let ran = study_of(
+            &system,
+            StudyRunArgs {
+                duration: None,
+                jobs: Some(2),
+            },
+        )
+        .run_space(&space, &points)
+        .unwrap();
+        let values: Vec<_> = ran.outcomes.iter().map(point_values).collect();
         assert!(values.iter().all(|v| v.is_ok()), "{:?}", failures(&values));
         let f: Vec<Option<f64>> = values.iter().map(|v| v.as_ref().ok().map(|v| v[0])).collect();
         let ix = sobol::analyze(&des, &f, 50, 1).unwrap();
