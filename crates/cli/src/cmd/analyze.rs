@@ -9,7 +9,7 @@ use airloop_analysis::{
 use clap::Args;
 use serde::Serialize;
 
-use super::Result;
+use super::{Result, print_pretty};
 use crate::units::{self, table_num as num};
 
 const ANALYZE_EXAMPLES: &str = "\
@@ -203,12 +203,10 @@ pub fn stats(args: &StatsArgs, json: bool) -> Result<()> {
         format!("results file '{}': {e}{hint}", path.display())
     })?;
     if json {
-        let s = serde_json::to_string_pretty(&serde_json::json!({
+        print_pretty(&serde_json::json!({
             "file": path.display().to_string(),
             "groups": groups,
-        }))
-        .map_err(|e| format!("cannot write JSON: {e}"))?;
-        println!("{s}");
+        }))?;
         return Ok(());
     }
     for g in &groups {

@@ -27,7 +27,7 @@ use clap::Args;
 use serde_json::json;
 
 use super::fit::{sonic_conductance, volume_m3};
-use super::{Result, label, parse_mechanism, positive_number, sim_message};
+use super::{Result, label, parse_mechanism, positive_number, print_pretty, sim_message};
 use crate::{systems, units};
 
 const EXAMPLES: &str = "\
@@ -244,8 +244,7 @@ pub fn run(args: &CalibrateArgs, json_out: bool) -> Result<()> {
             "seconds": seconds,
             "snippet": snippet,
         });
-        let s = serde_json::to_string_pretty(&v).map_err(|e| format!("cannot write JSON: {e}"))?;
-        println!("{s}");
+        print_pretty(&v)?;
         return Ok(());
     }
     println!(

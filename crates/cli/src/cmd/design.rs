@@ -3,7 +3,7 @@
 use airloop_lab::design::{components, guidance};
 use clap::Args;
 
-use super::Result;
+use super::{Result, print_pretty};
 
 const EXAMPLES: &str = "\
 Examples:
@@ -62,15 +62,13 @@ pub fn run(args: &DesignArgs, json: bool) -> Result<()> {
         None
     };
     if json {
-        let s = serde_json::to_string_pretty(&serde_json::json!({
+        print_pretty(&serde_json::json!({
             "channels": n,
             "directivity": args.directivity,
             "strategies": table,
             "guidance": text,
             "simulated": simulated,
-        }))
-        .map_err(|e| format!("cannot write JSON: {e}"))?;
-        println!("{s}");
+        }))?;
         return Ok(());
     }
     println!(

@@ -13,7 +13,7 @@ use clap::Args;
 use plotters::style::RGBColor;
 use serde::Serialize;
 
-use super::{PlotFormat, Result, label, num, parse_mechanism};
+use super::{PlotFormat, Result, label, num, parse_mechanism, print_pretty};
 use crate::plot::{Panel, Series, SeriesFigure, Style, render};
 use crate::systems;
 
@@ -225,8 +225,7 @@ pub fn run(args: &OptimizeArgs, json: bool) -> Result<()> {
             designs: &outcome.designs,
             files: written.iter().map(|p| p.display().to_string()).collect(),
         };
-        let s = serde_json::to_string_pretty(&out).map_err(|e| format!("cannot write JSON: {e}"))?;
-        println!("{s}");
+        print_pretty(&out)?;
     } else {
         println!(
             "{} runs of {} on {} ({} threads, {:.1} s), {}: {feasible} feasible, {} infeasible, {failed} failed{}",

@@ -17,8 +17,8 @@ use airloop_model::{Curve, FlowLaw, InletModel, Port, Pump, ValveTiming};
 use clap::{Args, Subcommand};
 use serde_json::{Value, json};
 
-use super::Result;
 use super::fit::{critical_ratio, sonic_conductance, subsonic_exponent, volume_m3, write_text};
+use super::{Result, print_pretty};
 use crate::units;
 
 const EXAMPLES: &str = "\
@@ -235,8 +235,7 @@ fn finish(common: &RigCommon, csv: &str, truth: Value, text: &str, json_out: boo
             "seed": common.seed,
             "truth": truth,
         });
-        let s = serde_json::to_string_pretty(&v).map_err(|e| format!("cannot write JSON: {e}"))?;
-        println!("{s}");
+        print_pretty(&v)?;
     } else {
         println!("{text}");
         println!("  sensor noise σ = {} kPa (seed {})", common.noise * 1e-3, common.seed);

@@ -3,7 +3,7 @@
 use airloop_lab::mechanisms_of;
 use clap::Args;
 
-use super::{Result, label};
+use super::{Result, label, print_pretty};
 use crate::systems;
 use crate::units::{eng, kpa};
 
@@ -30,7 +30,7 @@ pub fn systems(json: bool) -> Result<()> {
             .iter()
             .map(|e| serde_json::json!({"name": e.name, "description": e.description}))
             .collect();
-        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+        print_pretty(&v)?;
         return Ok(());
     }
     for e in &list {
@@ -66,7 +66,7 @@ pub fn run(args: &ShowArgs, json: bool) -> Result<()> {
             "dp_kpa": th.dp_recirc_pa / 1e3,
             "duration_s": s.simulation.duration_s,
         });
-        println!("{}", serde_json::to_string_pretty(&v).map_err(|e| e.to_string())?);
+        print_pretty(&v)?;
         return Ok(());
     }
     println!("{}: {}", s.name, s.description);

@@ -25,7 +25,7 @@ pub use flow::FitFlowArgs;
 pub use pump::FitPumpArgs;
 pub use valve::FitValveArgs;
 
-use super::Result;
+use super::{Result, print_pretty};
 use crate::plot::Format;
 
 const EXAMPLES: &str = "\
@@ -190,8 +190,7 @@ pub(super) fn emit(
         write_text(path, snippet)?;
     }
     if json_out {
-        let s = serde_json::to_string_pretty(&value).map_err(|e| format!("cannot write JSON: {e}"))?;
-        println!("{s}");
+        print_pretty(&value)?;
         for w in written.iter().chain(&out.snippet) {
             eprintln!("wrote {}", w.display());
         }
