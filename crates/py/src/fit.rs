@@ -21,7 +21,10 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use serde_json::{Value, json};
 
-use super::{PySystem, SimulationError, config_error, config_error_at, given, interruptible, mechanism_of, no_panic};
+use super::{
+    PySystem, SimulationError, config_error, config_error_at, f64s, field_error, given, interruptible,
+    measured_log_columns, measured_log_path, mechanism_of, ne_words, released,
+};
 
 /// A bench log from Python.
 enum Log {
@@ -31,13 +34,6 @@ enum Log {
         columns: Vec<Vec<f64>>,
         test: Option<(Vec<usize>, Vec<String>)>,
     },
-}
-
-fn f64s(b: &Bound<'_, PyBytes>) -> Vec<f64> {
-    b.as_bytes()
-        .chunks_exact(8)
-        .map(|c| f64::from_ne_bytes(c.try_into().unwrap_or([0; 8])))
-        .collect()
 }
 
 impl Log {
@@ -56,11 +52,7 @@ impl Log {
         let columns: Vec<Vec<f64>> = columns.unwrap_or_default().iter().map(f64s).collect();
         let test = match (test_codes, test_labels) {
             (Some(c), Some(labels)) => {
-                let codes: Vec<i64> = c
-                    .as_bytes()
-                    .chunks_exact(8)
-                    .map(|c| i64::from_ne_bytes(c.try_into().unwrap_or([0; 8])))
-                    .collect();
+                let codes = ne_words(&c, i64::from_ne_bytes);
                 if let Some(i) = codes.iter().position(|&c| c < 0) {
                     let msg = format!(
                         "row {} (position {i}), column `test`: no label (a missing value); every row of a test log needs its test's label",
@@ -84,15 +76,13 @@ impl Log {
         from_file: impl FnOnce(&str) -> Result<T, LogError> + Send,
         from_columns: impl FnOnce(LogColumns<'_>) -> Result<T, LogError> + Send,
     ) -> PyResult<T> {
-        py.detach(|| {
-            no_panic(|| match self {
-                Log::Path(p) => from_file(p),
-                Log::Columns { names, columns, test } => from_columns(LogColumns {
-                    names,
-                    columns,
-                    test: test.as_ref().map(|(c, l)| (c.as_slice(), l.as_slice())),
-                }),
-            })
+        released(py, || match self {
+            Log::Path(p) => from_file(p),
+            Log::Columns { names, columns, test } => from_columns(LogColumns {
+                names,
+                columns,
+                test: test.as_ref().map(|(c, l)| (c.as_slice(), l.as_slice())),
+            }),
         })?
         .map_err(|e| self.error(py, e))
     }
@@ -144,9 +134,19 @@ fn log_error_place(e: &LogError) -> (Option<u64>, Option<String>) {
     }
 }
 
-fn fit_error(py: Python<'_>, keyword_of: &dyn Fn(&str) -> String, e: &FitError) -> PyErr {
+/// The Python keyword of a request's field that a fit's error names (the library's fields are
+/// in SI: `tank_volume_m3` is given as `tank_volume`).
+fn keyword_of(field: &str) -> &str {
+    match field {
+        "poly_degree" => "degree",
+        "tank_volume_m3" => "tank_volume",
+        f => f,
+    }
+}
+
+fn fit_error(py: Python<'_>, e: &FitError) -> PyErr {
     let path = match e {
-        FitError::InvalidParameter { name, .. } => Some(keyword_of(name)),
+        FitError::InvalidParameter { name, .. } => Some(keyword_of(name).to_string()),
         FitError::MissingInput { column, .. } => Some(column.to_string()),
         FitError::InvalidName { .. } => Some("name".to_string()),
         _ => None,
@@ -160,13 +160,30 @@ fn fit_error(py: Python<'_>, keyword_of: &dyn Fn(&str) -> String, e: &FitError) 
     )
 }
 
+fn characterize_error(py: Python<'_>, e: CharacterizeError) -> PyErr {
+    let (CharacterizeError::Fit(e) | CharacterizeError::Name(e)) = e;
+    fit_error(py, &e)
+}
+
+/// The argument `name`'s value among `options` (its spelling, its value).
+fn choice<T: Copy>(py: Python<'_>, name: &str, value: &str, options: &[(&str, T)]) -> PyResult<T> {
+    match options.iter().find(|(s, _)| *s == value) {
+        Some(&(_, v)) => Ok(v),
+        None => {
+            let allowed: Vec<&str> = options.iter().map(|(s, _)| *s).collect();
+            let msg = format!("{name} '{value}': one of {}", allowed.join(", "));
+            Err(field_error(py, name, &msg))
+        }
+    }
+}
+
 /// A quantity argument in SI: a number, or text with a unit of `dimension`.
 fn si(py: Python<'_>, name: &str, v: &Bound<'_, PyAny>, dimension: Dimension) -> PyResult<f64> {
     let x = match given(py, name, v)? {
         super::Given::Number(x) => x,
         super::Given::Text(t) => units::read(t.trim(), dimension, RHO_N)
             .map(|r| r.si)
-            .map_err(|e| config_error(py, Some(name), &e.to_string(), format!("{name}: {e}")))?,
+            .map_err(|e| field_error(py, name, &e.to_string()))?,
     };
     Ok(x)
 }
@@ -174,8 +191,7 @@ fn si(py: Python<'_>, name: &str, v: &Bound<'_, PyAny>, dimension: Dimension) ->
 fn positive(py: Python<'_>, name: &str, v: &Bound<'_, PyAny>, dimension: Dimension) -> PyResult<f64> {
     let x = si(py, name, v, dimension)?;
     if !(x > 0.0) {
-        let msg = format!("{x} must be positive");
-        return Err(config_error(py, Some(name), &msg, format!("{name}: {msg}")));
+        return Err(field_error(py, name, &format!("{x} must be positive")));
     }
     Ok(x)
 }
@@ -224,14 +240,12 @@ pub(crate) fn fit_pump(
     max_log_bytes: u64,
 ) -> PyResult<String> {
     let log = Log::from_py(py, path, names, columns, test_codes, test_labels)?;
-    let curve = match curve {
-        "linear" => CurveForm::Linear,
-        "polynomial" => CurveForm::Polynomial,
-        other => {
-            let msg = format!("curve '{other}': one of linear, polynomial");
-            return Err(config_error(py, Some("curve"), &msg, format!("curve: {msg}")));
-        }
-    };
+    let curve = choice(
+        py,
+        "curve",
+        curve,
+        &[("linear", CurveForm::Linear), ("polynomial", CurveForm::Polynomial)],
+    )?;
     let request = PumpRequest {
         tank_volume_m3: positive(py, "tank_volume", tank_volume, Dimension::Volume)?,
         degree,
@@ -244,19 +258,7 @@ pub(crate) fn fit_pump(
         |p| airloop_fit::read_pump_log_file(p, lim),
         |c| airloop_fit::pump_log_from_columns(c, lim),
     )?;
-    let c = py
-        .detach(|| no_panic(|| characterize_pump(&pump_log, request)))?
-        .map_err(|e| {
-            fit_error(
-                py,
-                &|n| match n {
-                    "poly_degree" => "degree".into(),
-                    "tank_volume_m3" => "tank_volume".into(),
-                    n => n.into(),
-                },
-                &e,
-            )
-        })?;
+    let c = released(py, || characterize_pump(&pump_log, request))?.map_err(|e| fit_error(py, &e))?;
     let mut models = serde_json::Map::new();
     models.insert("linear".into(), model_json(&c.flow_linear, &c.flow.linear.quality));
     models.insert(
@@ -295,15 +297,16 @@ pub(crate) fn fit_flow(
     max_log_bytes: u64,
 ) -> PyResult<String> {
     let log = Log::from_py(py, path, names, columns, test_codes, test_labels)?;
-    let models = match model {
-        "iso6358" => FlowModels::Iso6358,
-        "quartic" => FlowModels::Quartic,
-        "both" => FlowModels::Both,
-        other => {
-            let msg = format!("model '{other}': one of iso6358, quartic, both");
-            return Err(config_error(py, Some("model"), &msg, format!("model: {msg}")));
-        }
-    };
+    let models = choice(
+        py,
+        "model",
+        model,
+        &[
+            ("iso6358", FlowModels::Iso6358),
+            ("quartic", FlowModels::Quartic),
+            ("both", FlowModels::Both),
+        ],
+    )?;
     let request = FlowRequest {
         upstream_volume_m3: positive(py, "upstream_volume", upstream_volume, Dimension::Volume)?,
         models,
@@ -316,11 +319,7 @@ pub(crate) fn fit_flow(
         |p| airloop_fit::read_flow_log_file(p, lim),
         |c| airloop_fit::flow_log_from_columns(c, lim),
     )?;
-    let c = py
-        .detach(|| no_panic(|| characterize_flow(&tests, &request)))?
-        .map_err(|e| match e {
-            CharacterizeError::Fit(e) | CharacterizeError::Name(e) => fit_error(py, &|n| n.to_string(), &e),
-        })?;
+    let c = released(py, || characterize_flow(&tests, &request))?.map_err(|e| characterize_error(py, e))?;
     let mut out = serde_json::Map::new();
     if let (Some(f), Some(e)) = (&c.iso6358, &c.iso6358_estimate) {
         out.insert("iso6358".into(), model_json(e, &f.quality));
@@ -364,14 +363,21 @@ pub(crate) fn fit_valve(
     max_log_bytes: u64,
 ) -> PyResult<String> {
     let log = Log::from_py(py, path, names, columns, test_codes, test_labels)?;
-    let bad = |what: &str, msg: String| config_error(py, Some(what), &msg, format!("{what}: {msg}"));
     // The CLI's ranges (cli::cmd::fit::{critical_ratio, subsonic_exponent}).
     if !(0.0..1.0).contains(&b) {
-        return Err(bad("b", format!("critical pressure ratio {b} must be in [0, 1)")));
+        return Err(field_error(
+            py,
+            "b",
+            &format!("critical pressure ratio {b} must be in [0, 1)"),
+        ));
     }
     let m = m.unwrap_or(0.5);
     if !(m > 0.0 && m <= 5.0) {
-        return Err(bad("m", format!("subsonic exponent {m} must be in (0, 5]")));
+        return Err(field_error(
+            py,
+            "m",
+            &format!("subsonic exponent {m} must be in (0, 5]"),
+        ));
     }
     let request = ValveRequest::iso6358(
         positive(py, "tank_volume", tank_volume, Dimension::Volume)?,
@@ -390,18 +396,7 @@ pub(crate) fn fit_valve(
         |p| airloop_fit::read_valve_pulse_log_file(p, pulse, lim),
         |c| airloop_fit::valve_pulse_log_from_columns(c, pulse, lim),
     )?;
-    let ch = py
-        .detach(|| no_panic(|| characterize_valve(&pulses, &request)))?
-        .map_err(|e| match e {
-            CharacterizeError::Fit(e) | CharacterizeError::Name(e) => fit_error(
-                py,
-                &|n| match n {
-                    "tank_volume_m3" => "tank_volume".into(),
-                    n => n.into(),
-                },
-                &e,
-            ),
-        })?;
+    let ch = released(py, || characterize_valve(&pulses, &request))?.map_err(|e| characterize_error(py, e))?;
     let lengths: Vec<f64> = pulses.iter().map(|p| p.pulse_s).collect();
     let v = json!({
         "kind": "valve",
@@ -434,13 +429,12 @@ pub(crate) fn calibrate_system(
     system_mode: bool,
 ) -> PyResult<String> {
     let sys: Arc<System> = system.sys.clone();
-    let bad = |what: &str, msg: String| config_error(py, Some(what), &msg, format!("{what}: {msg}"));
     if every == 0 {
-        return Err(bad("every", "every = 0: use every N-th row with N >= 1".into()));
+        return Err(field_error(py, "every", "every = 0: use every N-th row with N >= 1"));
     }
     let free: Vec<FreeParam> = free
         .iter()
-        .map(|f| FreeParam::parse(f).map_err(|e| bad("free", e)))
+        .map(|f| FreeParam::parse(f).map_err(|e| field_error(py, "free", &e)))
         .collect::<PyResult<_>>()?;
     let program = match mechanism {
         Some(m) => Program::Template(mechanism_of(py, &sys, m)?),
@@ -448,14 +442,18 @@ pub(crate) fn calibrate_system(
     };
     let controller = sys
         .controller(program, &sys.controller.thresholds)
-        .map_err(|e| bad("mechanism", e.to_string()))?;
+        .map_err(|e| field_error(py, "mechanism", &e.to_string()))?;
     let mut network = sys.network.clone();
     if let Some(start) = start {
         for (k, v) in start.iter() {
             let key: String = k.extract()?;
-            let p = FreeParam::parse(&key).map_err(|e| bad("start", e))?;
+            let p = FreeParam::parse(&key).map_err(|e| field_error(py, "start", &e))?;
             if !free.contains(&p) {
-                return Err(bad("start", format!("{key}: not among the free parameters")));
+                return Err(field_error(
+                    py,
+                    "start",
+                    &format!("{key}: not among the free parameters"),
+                ));
             }
             let dim = match p {
                 FreeParam::ValveC { .. } => Dimension::SonicConductance,
@@ -464,7 +462,7 @@ pub(crate) fn calibrate_system(
                 FreeParam::ValveTau { .. } => Dimension::Time,
             };
             let x = positive(py, &format!("start[{key}]"), &v, dim)?;
-            set_param(&mut network, &p, x).map_err(|e| bad("start", format!("{key}: {e}")))?;
+            set_param(&mut network, &p, x).map_err(|e| field_error(py, "start", &format!("{key}: {e}")))?;
         }
     }
     // The measured log, read as `analyze` reads it, at the system's atmosphere.
@@ -476,24 +474,22 @@ pub(crate) fn calibrate_system(
         (Some(p), _, _) => {
             let size = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
             if size > max_log_bytes {
-                return Err(bad(
+                return Err(field_error(
+                    py,
                     "log",
-                    format!("'{p}': {size} bytes, above max_log_bytes = {max_log_bytes}"),
+                    &format!("'{p}': {size} bytes, above max_log_bytes = {max_log_bytes}"),
                 ));
             }
-            py.detach(|| no_panic(|| airloop_analysis::read_log_csv_path(p, &opts)))?
-                .map_err(|e| config_error(py, None, &e.to_string(), format!("log '{p}': {e}")))?
+            measured_log_path(py, p, &opts)?
         }
         (None, names, columns) => {
-            let cols: Vec<Vec<f64>> = columns.unwrap_or_default().iter().map(f64s).collect();
-            no_panic(|| airloop_analysis::log_from_columns(&names.unwrap_or_default(), cols, &opts))?
-                .map_err(|e| config_error(py, None, &e.to_string(), format!("log: {e}")))?
+            measured_log_columns(py, &names.unwrap_or_default(), &columns.unwrap_or_default(), &opts)?
         }
     };
     let node_names: Vec<&str> = network.nodes.iter().map(|n| n.name.as_str()).collect();
     let tank = node_names.get(sys.layout.tank).copied().unwrap_or("tank");
     let measured = measured_trace(&log.record, tank, &node_names, &nodes.unwrap_or_default(), every)
-        .map_err(|e| bad("log", e.message("nodes", "every")))?;
+        .map_err(|e| field_error(py, "log", &e.message("nodes", "every")))?;
     let cancel = Arc::new(AtomicBool::new(false));
     let mut sim = Options {
         mode: if system_mode {
@@ -517,7 +513,7 @@ pub(crate) fn calibrate_system(
     })?
     .map_err(|e| match e {
         CalibrateError::Sim(s) => SimulationError::new_err(format!("calibrate {}: {s}", sys.name)),
-        e => bad("free", format!("calibrate {}: {e}", sys.name)),
+        e => field_error(py, "free", &format!("calibrate {}: {e}", sys.name)),
     })?;
     let np = res.params.len();
     let params: Vec<Value> = res

@@ -17,7 +17,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use airloop_config::units::{self, Dimension};
 use airloop_config::{Program, System, edit};
 use airloop_control::{Commands, Mechanism, PhaseController};
-use airloop_engine::{Cosim, CosimError, External, MassAccount, Mode, Options, Progress, Trace};
+use airloop_engine::{Cosim, CosimError, EnergyTotals, External, MassAccount, Mode, Options, Progress, Trace};
 use airloop_lab::{Experiment, ResultRow, RunResult, SweepGrid};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -37,6 +37,12 @@ pyo3::create_exception!(
     PyRuntimeError,
     "A simulation that could not be carried out (the integrator failed, a step budget ran out)."
 );
+
+/// A `ConfigError` about the argument or field `name`: `.path` is `name`, the text
+/// `"{name}: {message}"`.
+fn field_error(py: Python<'_>, name: &str, message: &str) -> PyErr {
+    config_error(py, Some(name), message, format!("{name}: {message}"))
+}
 
 /// A `ConfigError` with its attributes.
 fn config_error(py: Python<'_>, path: Option<&str>, message: &str, full: String) -> PyErr {
@@ -115,6 +121,12 @@ fn interruptible<T: Send>(py: Python<'_>, cancel: &AtomicBool, f: impl FnOnce() 
     })
 }
 
+/// Runs `f` with the interpreter lock released (other Python threads run meanwhile), a panic
+/// turned into a `RuntimeError` as by `no_panic`.
+fn released<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    py.detach(|| no_panic(f))
+}
+
 /// Runs `f` and turns a panic into a `RuntimeError` (a bug of airloop, never of the input).
 fn no_panic<T>(f: impl FnOnce() -> T) -> PyResult<T> {
     catch_unwind(AssertUnwindSafe(f)).map_err(|p| {
@@ -150,18 +162,13 @@ fn given(py: Python<'_>, name: &str, v: &Bound<'_, PyAny>) -> PyResult<Given> {
     }
     match v.extract::<f64>() {
         Ok(x) if x.is_finite() => Ok(Given::Number(x)),
-        Ok(x) => Err(config_error(
-            py,
-            Some(name),
-            &format!("{x} is not a finite number"),
-            format!("{name}: {x} is not a finite number"),
-        )),
+        Ok(x) => Err(field_error(py, name, &format!("{x} is not a finite number"))),
         Err(_) => {
             let msg = format!(
                 "expected a number (SI) or a string with a unit such as \"75 kPa\", got {}",
                 v.get_type().name().map(|n| n.to_string()).unwrap_or_default()
             );
-            Err(config_error(py, Some(name), &msg, format!("{name}: {msg}")))
+            Err(field_error(py, name, &msg))
         }
     }
 }
@@ -184,8 +191,7 @@ fn quantity(
                 Dimension::Pressure => units::pressure_gauge(t.trim(), p_atm_pa),
                 d => units::read(t.trim(), d, 0.0).map(|r| r.si),
             };
-            r.map(Some)
-                .map_err(|e| config_error(py, Some(name), &e.to_string(), format!("{name}: {e}")))
+            r.map(Some).map_err(|e| field_error(py, name, &e.to_string()))
         }
     }
 }
@@ -594,7 +600,7 @@ fn failed_row(e: &Experiment, why: String) -> ResultRow {
 fn mechanism_of(py: Python<'_>, sys: &System, m: &str) -> PyResult<Mechanism> {
     let mech: Mechanism = m.parse().map_err(|e: airloop_control::UnknownMechanism| {
         let msg = format!("{e}; one of: {}", Mechanism::ALL.map(|m| m.as_str()).join(", "));
-        config_error(py, Some("mechanism"), &msg, format!("mechanism: {msg}"))
+        field_error(py, "mechanism", &msg)
     })?;
     sys.check_mechanism(mech)
         .map_err(|msg| config_error(py, Some("mechanism"), &msg, msg.clone()))?;
@@ -626,7 +632,7 @@ impl WorkingPoint {
             && d <= 0.0
         {
             let msg = format!("duration {d} s must be positive");
-            return Err(config_error(py, Some("duration"), &msg, format!("duration: {msg}")));
+            return Err(field_error(py, "duration", &msg));
         }
         Ok(WorkingPoint {
             p_high: quantity(py, "p_high", p_high, Dimension::Pressure, atm)?,
@@ -699,7 +705,7 @@ fn check_thresholds(py: Python<'_>, sys: &System, exp: &Experiment, mech: Mechan
             exp.dp_pa / 1e3,
             mech.as_str()
         );
-        config_error(py, Some(field), &msg, format!("{field}: {msg}"))
+        field_error(py, field, &msg)
     })
 }
 
@@ -772,6 +778,17 @@ fn trace_column<'py>(py: Python<'py>, t: &Trace, key: &str) -> PyResult<Bound<'p
     }
 }
 
+/// Valve and pump electric energy, J, and on-times, s, as `airloop.Run.energy` and
+/// `Cosim.energy` give them.
+fn energy_dict<'py>(py: Python<'py>, e: &EnergyTotals) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("valve_energy_j", e.valve_energy_j)?;
+    d.set_item("pump_energy_j", e.pump_energy_j)?;
+    d.set_item("pump_on_s", e.pump_on_s)?;
+    d.set_item("valve_on_s", &e.valve_on_s)?;
+    Ok(d)
+}
+
 fn mass_dict<'py>(py: Python<'py>, m: &MassAccount) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("imbalance_kg", m.imbalance_kg())?;
@@ -820,13 +837,7 @@ impl PyRun {
         self.r.outcome.final_p_abs_pa.clone()
     }
     fn energy<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let e = &self.r.outcome.energy;
-        let d = PyDict::new(py);
-        d.set_item("valve_energy_j", e.valve_energy_j)?;
-        d.set_item("pump_energy_j", e.pump_energy_j)?;
-        d.set_item("pump_on_s", e.pump_on_s)?;
-        d.set_item("valve_on_s", &e.valve_on_s)?;
-        Ok(d)
+        energy_dict(py, &self.r.outcome.energy)
     }
 }
 
@@ -854,7 +865,9 @@ struct PyCosim {
     /// Declared (and dropped, see `Drop`) before `owned`, which it borrows.
     cs: Option<AnyCosim>,
     owned: *mut Owned,
+    #[pyo3(get)]
     node_names: Vec<String>,
+    #[pyo3(get)]
     valve_names: Vec<String>,
 }
 
@@ -983,14 +996,6 @@ impl PyCosim {
     fn controller_inside(&mut self) -> bool {
         with_cs!(self, c => c.controller_inside())
     }
-    #[getter]
-    fn node_names(&self) -> Vec<String> {
-        self.node_names.clone()
-    }
-    #[getter]
-    fn valve_names(&self) -> Vec<String> {
-        self.valve_names.clone()
-    }
     /// Absolute pressure of each node, Pa.
     fn pressures(&mut self) -> Vec<f64> {
         with_cs!(self, c => c.pressures().to_vec())
@@ -1030,13 +1035,7 @@ impl PyCosim {
     }
     /// Energy totals since t = 0: valve and pump electric energy, J; on-times, s.
     fn energy<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let e = with_cs!(self, c => c.energy().clone());
-        let d = PyDict::new(py);
-        d.set_item("valve_energy_j", e.valve_energy_j)?;
-        d.set_item("pump_energy_j", e.pump_energy_j)?;
-        d.set_item("pump_on_s", e.pump_on_s)?;
-        d.set_item("valve_on_s", e.valve_on_s)?;
-        Ok(d)
+        with_cs!(self, c => energy_dict(py, c.energy()))
     }
     /// The mass account since t = 0 (held, exchanged with the atmosphere, pumped), kg.
     fn mass_account<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -1055,6 +1054,42 @@ fn gauge_pa(py: Python<'_>, text: &str, p_atm_pa: f64) -> PyResult<f64> {
 
 // ---------------------------------------------------------------------------------------------
 // Measured logs
+
+/// A byte buffer from Python (numpy's `tobytes()`) as native-endian 8-byte values: float64
+/// columns, int64 codes.
+fn ne_words<T>(b: &Bound<'_, PyBytes>, from: fn([u8; 8]) -> T) -> Vec<T> {
+    b.as_bytes()
+        .chunks_exact(8)
+        .map(|c| from(c.try_into().unwrap_or([0; 8])))
+        .collect()
+}
+
+fn f64s(b: &Bound<'_, PyBytes>) -> Vec<f64> {
+    ne_words(b, f64::from_ne_bytes)
+}
+
+/// A measured log file (the `airloop analyze` CSV format), read with the interpreter lock
+/// released; `analyze_path` and `calibrate_system` read theirs here.
+fn measured_log_path(
+    py: Python<'_>,
+    path: &str,
+    opts: &airloop_analysis::LogCsvOptions,
+) -> PyResult<airloop_analysis::MeasuredLog> {
+    released(py, || airloop_analysis::read_log_csv_path(path, opts))?
+        .map_err(|e| config_error(py, None, &e.to_string(), format!("log '{path}': {e}")))
+}
+
+/// A measured log given as named columns (one float64 byte buffer each).
+fn measured_log_columns(
+    py: Python<'_>,
+    names: &[String],
+    columns: &[Bound<'_, PyBytes>],
+    opts: &airloop_analysis::LogCsvOptions,
+) -> PyResult<airloop_analysis::MeasuredLog> {
+    let cols = columns.iter().map(f64s).collect();
+    no_panic(|| airloop_analysis::log_from_columns(names, cols, opts))?
+        .map_err(|e| config_error(py, None, &e.to_string(), format!("log: {e}")))
+}
 
 /// The indicators of a measured log, as `airloop analyze --json` computes them: the choices
 /// of window, valve power and pump power are `airloop_analysis::analyze_measured`'s; only the
@@ -1102,10 +1137,7 @@ fn analyze_path(
     pump_power_w: Option<f64>,
     window_s: Option<f64>,
 ) -> PyResult<String> {
-    let opts = airloop_analysis::LogCsvOptions::default();
-    let log = py
-        .detach(|| no_panic(|| airloop_analysis::read_log_csv_path(path, &opts)))?
-        .map_err(|e| config_error(py, None, &e.to_string(), format!("log '{path}': {e}")))?;
+    let log = measured_log_path(py, path, &airloop_analysis::LogCsvOptions::default())?;
     no_panic(|| analyze_log(py, log, valve_power_w, pump_power_w, window_s))?
 }
 
@@ -1120,18 +1152,7 @@ fn analyze_columns(
     pump_power_w: Option<f64>,
     window_s: Option<f64>,
 ) -> PyResult<String> {
-    let cols: Vec<Vec<f64>> = columns
-        .iter()
-        .map(|b| {
-            b.as_bytes()
-                .chunks_exact(8)
-                .map(|c| f64::from_ne_bytes(c.try_into().unwrap_or([0; 8])))
-                .collect()
-        })
-        .collect();
-    let opts = airloop_analysis::LogCsvOptions::default();
-    let log = no_panic(|| airloop_analysis::log_from_columns(&names, cols, &opts))?
-        .map_err(|e| config_error(py, None, &e.to_string(), format!("log: {e}")))?;
+    let log = measured_log_columns(py, &names, &columns, &airloop_analysis::LogCsvOptions::default())?;
     no_panic(|| analyze_log(py, log, valve_power_w, pump_power_w, window_s))?
 }
 
