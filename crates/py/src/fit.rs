@@ -26,6 +26,18 @@ use super::{
     measured_log_columns, measured_log_path, mechanism_of, ne_words, released,
 };
 
+/// A log as the package passes it, one argument (`airloop._log_args`): `(path, names,
+/// columns, test_codes, test_labels)`, a path or column names with one float64 byte buffer
+/// each, and the `test` column as int64 codes and their labels.
+#[derive(FromPyObject)]
+pub(crate) struct LogArg<'py>(
+    Option<String>,
+    Option<Vec<String>>,
+    Option<Vec<Bound<'py, PyBytes>>>,
+    Option<Bound<'py, PyBytes>>,
+    Option<Vec<String>>,
+);
+
 /// A bench log from Python.
 enum Log {
     Path(String),
@@ -37,14 +49,8 @@ enum Log {
 }
 
 impl Log {
-    fn from_py(
-        py: Python<'_>,
-        path: Option<String>,
-        names: Option<Vec<String>>,
-        columns: Option<Vec<Bound<'_, PyBytes>>>,
-        test_codes: Option<Bound<'_, PyBytes>>,
-        test_labels: Option<Vec<String>>,
-    ) -> PyResult<Log> {
+    fn from_py(py: Python<'_>, log: LogArg<'_>) -> PyResult<Log> {
+        let LogArg(path, names, columns, test_codes, test_labels) = log;
         if let Some(p) = path {
             return Ok(Log::Path(p));
         }
@@ -224,22 +230,18 @@ fn model_json(e: &Estimates, q: &FitQuality) -> Value {
 
 /// `airloop fit pump`: see `airloop.fit_pump`.
 #[pyfunction]
-#[pyo3(signature = (path, names, columns, test_codes, test_labels, tank_volume, degree=3, power=false, curve="linear", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
+#[pyo3(signature = (log, tank_volume, degree=3, power=false, curve="linear", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fit_pump(
     py: Python<'_>,
-    path: Option<String>,
-    names: Option<Vec<String>>,
-    columns: Option<Vec<Bound<'_, PyBytes>>>,
-    test_codes: Option<Bound<'_, PyBytes>>,
-    test_labels: Option<Vec<String>>,
+    log: LogArg<'_>,
     tank_volume: &Bound<'_, PyAny>,
     degree: usize,
     power: bool,
     curve: &str,
     max_log_bytes: u64,
 ) -> PyResult<String> {
-    let log = Log::from_py(py, path, names, columns, test_codes, test_labels)?;
+    let log = Log::from_py(py, log)?;
     let curve = choice(
         py,
         "curve",
@@ -281,22 +283,18 @@ pub(crate) fn fit_pump(
 
 /// `airloop fit flow`: see `airloop.fit_flow`.
 #[pyfunction]
-#[pyo3(signature = (path, names, columns, test_codes, test_labels, upstream_volume, model="both", free_m=false, name="valve", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
+#[pyo3(signature = (log, upstream_volume, model="both", free_m=false, name="valve", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fit_flow(
     py: Python<'_>,
-    path: Option<String>,
-    names: Option<Vec<String>>,
-    columns: Option<Vec<Bound<'_, PyBytes>>>,
-    test_codes: Option<Bound<'_, PyBytes>>,
-    test_labels: Option<Vec<String>>,
+    log: LogArg<'_>,
     upstream_volume: &Bound<'_, PyAny>,
     model: &str,
     free_m: bool,
     name: &str,
     max_log_bytes: u64,
 ) -> PyResult<String> {
-    let log = Log::from_py(py, path, names, columns, test_codes, test_labels)?;
+    let log = Log::from_py(py, log)?;
     let models = choice(
         py,
         "model",
@@ -345,15 +343,11 @@ pub(crate) fn fit_flow(
 
 /// `airloop fit valve`: see `airloop.fit_valve`.
 #[pyfunction]
-#[pyo3(signature = (path, names, columns, test_codes, test_labels, tank_volume, c, b, m=None, pulse=None, name="valve", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
+#[pyo3(signature = (log, tank_volume, c, b, m=None, pulse=None, name="valve", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fit_valve(
     py: Python<'_>,
-    path: Option<String>,
-    names: Option<Vec<String>>,
-    columns: Option<Vec<Bound<'_, PyBytes>>>,
-    test_codes: Option<Bound<'_, PyBytes>>,
-    test_labels: Option<Vec<String>>,
+    log: LogArg<'_>,
     tank_volume: &Bound<'_, PyAny>,
     c: &Bound<'_, PyAny>,
     b: f64,
@@ -362,7 +356,7 @@ pub(crate) fn fit_valve(
     name: &str,
     max_log_bytes: u64,
 ) -> PyResult<String> {
-    let log = Log::from_py(py, path, names, columns, test_codes, test_labels)?;
+    let log = Log::from_py(py, log)?;
     // The CLI's ranges (cli::cmd::fit::{critical_ratio, subsonic_exponent}).
     if !(0.0..1.0).contains(&b) {
         return Err(field_error(
@@ -410,14 +404,12 @@ pub(crate) fn fit_valve(
 
 /// `airloop calibrate`: see `airloop.calibrate`.
 #[pyfunction]
-#[pyo3(signature = (system, path, names, columns, free, mechanism=None, nodes=None, start=None, every=1, max_iterations=30, max_samples=DEFAULT_MAX_RECORD_SAMPLES, max_log_bytes=DEFAULT_MAX_LOG_BYTES, system_mode=false))]
+#[pyo3(signature = (system, log, free, mechanism=None, nodes=None, start=None, every=1, max_iterations=30, max_samples=DEFAULT_MAX_RECORD_SAMPLES, max_log_bytes=DEFAULT_MAX_LOG_BYTES, system_mode=false))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn calibrate_system(
     py: Python<'_>,
     system: PyRef<'_, PySystem>,
-    path: Option<String>,
-    names: Option<Vec<String>>,
-    columns: Option<Vec<Bound<'_, PyBytes>>>,
+    log: LogArg<'_>,
     free: Vec<String>,
     mechanism: Option<&str>,
     nodes: Option<Vec<String>>,
@@ -470,9 +462,9 @@ pub(crate) fn calibrate_system(
         atmosphere_pa: network.air.p_atm_pa,
         ..Default::default()
     };
-    let log = match (&path, names, columns) {
-        (Some(p), _, _) => {
-            let size = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
+    let log = match Log::from_py(py, log)? {
+        Log::Path(p) => {
+            let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
             if size > max_log_bytes {
                 return Err(field_error(
                     py,
@@ -480,11 +472,9 @@ pub(crate) fn calibrate_system(
                     &format!("'{p}': {size} bytes, above max_log_bytes = {max_log_bytes}"),
                 ));
             }
-            measured_log_path(py, p, &opts)?
+            measured_log_path(py, &p, &opts)?
         }
-        (None, names, columns) => {
-            measured_log_columns(py, &names.unwrap_or_default(), &columns.unwrap_or_default(), &opts)?
-        }
+        Log::Columns { names, columns, .. } => measured_log_columns(py, &names, columns, &opts)?,
     };
     let node_names: Vec<&str> = network.nodes.iter().map(|n| n.name.as_str()).collect();
     let tank = node_names.get(sys.layout.tank).copied().unwrap_or("tank");

@@ -1079,15 +1079,14 @@ fn measured_log_path(
         .map_err(|e| config_error(py, None, &e.to_string(), format!("log '{path}': {e}")))
 }
 
-/// A measured log given as named columns (one float64 byte buffer each).
+/// A measured log given as named columns.
 fn measured_log_columns(
     py: Python<'_>,
     names: &[String],
-    columns: &[Bound<'_, PyBytes>],
+    columns: Vec<Vec<f64>>,
     opts: &airloop_analysis::LogCsvOptions,
 ) -> PyResult<airloop_analysis::MeasuredLog> {
-    let cols = columns.iter().map(f64s).collect();
-    no_panic(|| airloop_analysis::log_from_columns(names, cols, opts))?
+    no_panic(|| airloop_analysis::log_from_columns(names, columns, opts))?
         .map_err(|e| config_error(py, None, &e.to_string(), format!("log: {e}")))
 }
 
@@ -1152,7 +1151,8 @@ fn analyze_columns(
     pump_power_w: Option<f64>,
     window_s: Option<f64>,
 ) -> PyResult<String> {
-    let log = measured_log_columns(py, &names, &columns, &airloop_analysis::LogCsvOptions::default())?;
+    let columns = columns.iter().map(f64s).collect();
+    let log = measured_log_columns(py, &names, columns, &airloop_analysis::LogCsvOptions::default())?;
     no_panic(|| analyze_log(py, log, valve_power_w, pump_power_w, window_s))?
 }
 

@@ -970,7 +970,7 @@ def _table_columns(log: Any) -> Tuple[List[str], List[Any]]:
 
 
 def _log_args(log: Any, tests: bool = True):
-    """(path, names, columns, test codes, test labels) for the native fits."""
+    """The native fits' ``log`` argument: (path, names, columns, test codes, test labels)."""
     if isinstance(log, (str, os.PathLike)):
         return os.fspath(log), None, None, None, None
     names, cols = _table_columns(log)
@@ -1032,7 +1032,7 @@ def fit_pump(
     """
     return FitResult(
         json.loads(
-            _core.fit_pump(*_log_args(log, tests=False), tank_volume, int(degree), bool(power), str(curve), int(max_log_bytes))
+            _core.fit_pump(_log_args(log, tests=False), tank_volume, int(degree), bool(power), str(curve), int(max_log_bytes))
         )
     )
 
@@ -1063,7 +1063,7 @@ def fit_flow(
     """
     return FitResult(
         json.loads(
-            _core.fit_flow(*_log_args(log), upstream_volume, str(model), bool(free_m), str(name), int(max_log_bytes))
+            _core.fit_flow(_log_args(log), upstream_volume, str(model), bool(free_m), str(name), int(max_log_bytes))
         )
     )
 
@@ -1097,7 +1097,7 @@ def fit_valve(
     """
     return FitResult(
         json.loads(
-            _core.fit_valve(*_log_args(log), tank_volume, c, float(b), float(m), pulse, str(name), int(max_log_bytes))
+            _core.fit_valve(_log_args(log), tank_volume, c, float(b), float(m), pulse, str(name), int(max_log_bytes))
         )
     )
 
@@ -1143,15 +1143,13 @@ def calibrate(
     sys_ = _system(system)
     if isinstance(free, str):
         free = [f for f in free.split(",") if f.strip()]
-    path, names, cols, _, _ = _log_args(log, tests=False)
+    log_arg = _log_args(log, tests=False)
     st = None if start is None else {str(k): v for k, v in start.items()}
     return FitResult(
         json.loads(
             _core.calibrate_system(
                 sys_._s,
-                path,
-                names,
-                cols,
+                log_arg,
                 [str(f) for f in free],
                 mechanism,
                 None if nodes is None else [str(n) for n in nodes],

@@ -149,8 +149,9 @@ class Cosim:
     def energy(self) -> Dict[str, Any]: ...
     def mass_account(self) -> Dict[str, Any]: ...
 
-# Measured data. A log is (path, names, columns, test_codes, test_labels): a path, or column
-# names with one f64 byte buffer each (and the `test` column as int64 codes and its labels).
+# Measured data. A log is one argument, (path, names, columns, test_codes, test_labels): a path,
+# or column names with one f64 byte buffer each (and the `test` column as int64 codes and its
+# labels; None for calibrate_system).
 # Each returns the result as JSON text: {"kind", "primary", "models": {name: {"params":
 # [{"name", "unit", "value", "std_uncertainty"}], "covariance": [k*k], "correlation_factor",
 # "quality"}}, "snippet", ...}; airloop.FitResult wraps it.
@@ -158,11 +159,7 @@ class Cosim:
 LogArgs = Tuple[Optional[str], Optional[List[str]], Optional[List[bytes]], Optional[bytes], Optional[List[str]]]
 
 def fit_pump(
-    path: Optional[str],
-    names: Optional[List[str]],
-    columns: Optional[List[bytes]],
-    test_codes: Optional[bytes],
-    test_labels: Optional[List[str]],
+    log: LogArgs,
     tank_volume: Quantity,
     degree: int = 3,
     power: bool = False,
@@ -172,11 +169,7 @@ def fit_pump(
     """``airloop fit pump`` (S35, S36); see ``airloop.fit_pump``."""
 
 def fit_flow(
-    path: Optional[str],
-    names: Optional[List[str]],
-    columns: Optional[List[bytes]],
-    test_codes: Optional[bytes],
-    test_labels: Optional[List[str]],
+    log: LogArgs,
     upstream_volume: Quantity,
     model: str = "both",
     free_m: bool = False,
@@ -186,11 +179,7 @@ def fit_flow(
     """``airloop fit flow`` (S37, S38); see ``airloop.fit_flow``."""
 
 def fit_valve(
-    path: Optional[str],
-    names: Optional[List[str]],
-    columns: Optional[List[bytes]],
-    test_codes: Optional[bytes],
-    test_labels: Optional[List[str]],
+    log: LogArgs,
     tank_volume: Quantity,
     c: Quantity,
     b: float,
@@ -203,9 +192,7 @@ def fit_valve(
 
 def calibrate_system(
     system: System,
-    path: Optional[str],
-    names: Optional[List[str]],
-    columns: Optional[List[bytes]],
+    log: LogArgs,
     free: List[str],
     mechanism: Optional[str] = None,
     nodes: Optional[List[str]] = None,
