@@ -231,7 +231,6 @@ fn model_json(e: &Estimates, q: &FitQuality) -> Value {
 /// `airloop fit pump`: see `airloop.fit_pump`.
 #[pyfunction]
 #[pyo3(signature = (log, tank_volume, degree=3, power=false, curve="linear", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn fit_pump(
     py: Python<'_>,
     log: LogArg<'_>,
@@ -284,7 +283,6 @@ pub(crate) fn fit_pump(
 /// `airloop fit flow`: see `airloop.fit_flow`.
 #[pyfunction]
 #[pyo3(signature = (log, upstream_volume, model="both", free_m=false, name="valve", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn fit_flow(
     py: Python<'_>,
     log: LogArg<'_>,

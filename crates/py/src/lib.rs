@@ -478,11 +478,8 @@ impl PySystem {
         jobs: Option<usize>,
         max_runs: usize,
     ) -> PyResult<String> {
-        let (grid, base) = self.sweep_grid(py, p_high, dp, mechanisms, p_low, duration, events, max_runs)?;
-        let mut exps = grid.experiments(&base);
-        for e in &exps {
-            check_thresholds(py, &self.sys, e, e.mechanism)?;
-        }
+        let wp = WorkingPoint::read(py, &self.sys, None, p_low, None, duration, events)?;
+        let mut exps = self.sweep_experiments(py, p_high, dp, mechanisms, &wp, max_runs)?;
         // On Ctrl-C the runs not yet started are skipped and those under way stop at their
         // next step (the engine's cancel flag), so the KeyboardInterrupt comes at once.
         let cancel = Arc::new(AtomicBool::new(false));
@@ -530,11 +527,8 @@ impl PySystem {
         mechanisms: Option<Vec<String>>,
         max_runs: usize,
     ) -> PyResult<Vec<(String, f64, f64)>> {
-        let (grid, base) = self.sweep_grid(py, p_high, dp, mechanisms, None, None, false, max_runs)?;
-        let exps = grid.experiments(&base);
-        for e in &exps {
-            check_thresholds(py, &self.sys, e, e.mechanism)?;
-        }
+        let wp = WorkingPoint::read(py, &self.sys, None, None, None, None, false)?;
+        let exps = self.sweep_experiments(py, p_high, dp, mechanisms, &wp, max_runs)?;
         Ok(exps
             .iter()
             .map(|e| (e.mechanism.as_str().to_string(), e.p_high_pa, e.dp_pa))
@@ -543,21 +537,18 @@ impl PySystem {
 }
 
 impl PySystem {
-    /// The grid of a sweep and its base experiment, bounded by `max_runs` before it is built.
-    #[allow(clippy::too_many_arguments)]
-    fn sweep_grid(
+    /// The experiments of a sweep's grid at the working point `wp`, in the grid's order, each
+    /// one's thresholds checked; the grid bounded by `max_runs` before it is built.
+    fn sweep_experiments(
         &self,
         py: Python<'_>,
         p_high: Option<Vec<Bound<'_, PyAny>>>,
         dp: Option<Vec<Bound<'_, PyAny>>>,
         mechanisms: Option<Vec<String>>,
-        p_low: Option<&Bound<'_, PyAny>>,
-        duration: Option<&Bound<'_, PyAny>>,
-        events: bool,
+        wp: &WorkingPoint,
         max_runs: usize,
-    ) -> PyResult<(SweepGrid, Experiment)> {
+    ) -> PyResult<Vec<Experiment>> {
         let atm = self.sys.network.air.p_atm_pa;
-        let wp = WorkingPoint::read(py, &self.sys, None, p_low, None, duration, events)?;
         let ms: Vec<Mechanism> = match mechanisms {
             Some(ms) => ms
                 .iter()
@@ -586,7 +577,11 @@ impl PySystem {
             let msg = format!("the grid has {runs} runs, more than max_runs = {max_runs} (raise max_runs to run it)");
             return Err(config_error(py, Some("max_runs"), &msg, msg.clone()));
         }
-        Ok((grid, base))
+        let exps = grid.experiments(&base);
+        for e in &exps {
+            check_thresholds(py, &self.sys, e, e.mechanism)?;
+        }
+        Ok(exps)
     }
 }
 
@@ -940,13 +935,10 @@ impl PyCosim {
                 Cosim::plant_only(net, opts).map(AnyCosim::Plant)
             }
         });
-        let cs = match cs {
-            Ok(Ok(cs)) => cs,
-            Ok(Err(e)) => {
-                drop(unsafe { Box::from_raw(owned) });
-                return Err(cosim_err(e));
-            }
+        let cs = match cs.and_then(|r| r.map_err(cosim_err)) {
+            Ok(cs) => cs,
             Err(e) => {
+                // SAFETY: nothing borrows `owned`: the Cosim that would have was not made.
                 drop(unsafe { Box::from_raw(owned) });
                 return Err(e);
             }
