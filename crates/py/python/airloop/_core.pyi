@@ -103,6 +103,14 @@ class System:
         max_runs: int = 10000,
     ) -> str:
         """The rows as JSON text (the CLI's contract), in the grid's order."""
+    def grid(
+        self,
+        p_high: Optional[Sequence[Quantity]] = None,
+        dp: Optional[Sequence[Quantity]] = None,
+        mechanisms: Optional[List[str]] = None,
+        max_runs: int = 10000,
+    ) -> List[Tuple[str, float, float]]:
+        """The sweep's working points, in its order: (mechanism, p_high, dp), gauge Pa."""
 
 class RunResult:
     def row_json(self) -> str: ...
