@@ -22,7 +22,7 @@ use pyo3::types::{PyBytes, PyDict};
 use serde_json::{Value, json};
 
 use super::{
-    PySystem, SimulationError, config_error, config_error_at, f64s, field_error, given, interruptible,
+    PySystem, SimulationError, config_error, config_error_at, f64s, field_error, given, interruptible, log_field_error,
     measured_log_columns, measured_log_path, mechanism_of, ne_words, released,
 };
 
@@ -64,7 +64,7 @@ impl Log {
                         "row {} (position {i}), column `test`: no label (a missing value); every row of a test log needs its test's label",
                         airloop_fit::column_row(i)
                     );
-                    return Err(config_error(py, Some("test"), &msg, format!("log: {msg}")));
+                    return Err(log_field_error(py, "test", &msg));
                 }
                 Some((codes.into_iter().map(|c| c as usize).collect(), labels))
             }

@@ -44,6 +44,18 @@ fn field_error(py: Python<'_>, name: &str, message: &str) -> PyErr {
     config_error(py, Some(name), message, format!("{name}: {message}"))
 }
 
+/// A `ConfigError` about a whole input `source` (a file, a label, a log), naming no field:
+/// the text `"{source}: {e}"`.
+fn source_error(py: Python<'_>, source: &str, e: impl std::fmt::Display) -> PyErr {
+    let message = e.to_string();
+    config_error(py, None, &message, format!("{source}: {message}"))
+}
+
+/// A `ConfigError` about the column or option `field` of a log: the text `"log: {message}"`.
+fn log_field_error(py: Python<'_>, field: &str, message: &str) -> PyErr {
+    config_error(py, Some(field), message, format!("log: {message}"))
+}
+
 /// A `ConfigError` with its attributes.
 fn config_error(py: Python<'_>, path: Option<&str>, message: &str, full: String) -> PyErr {
     config_error_at(py, path, message, full, None, None, None)
@@ -212,9 +224,7 @@ struct PySystem {
 fn parse_doc(py: Python<'_>, text: &str, label: &str) -> PyResult<(toml::Table, System)> {
     let sys = airloop_config::parse(text, label).map_err(|e| from_config(py, &e))?;
     // The text parsed as a system, so it is valid TOML.
-    let doc: toml::Table = text
-        .parse()
-        .map_err(|e| config_error(py, None, &format!("{e}"), format!("{label}: {e}")))?;
+    let doc: toml::Table = text.parse().map_err(|e| source_error(py, label, e))?;
     Ok((doc, sys))
 }
 
@@ -227,8 +237,7 @@ impl PySystem {
         let (text, label) = if p.is_file() {
             // Read by config's own loader first so that an unreadable file has its message.
             airloop_config::load(path_or_name).map_err(|e| from_config(py, &e))?;
-            let t = std::fs::read_to_string(p)
-                .map_err(|e| config_error(py, None, &e.to_string(), format!("{path_or_name}: {e}")))?;
+            let t = std::fs::read_to_string(p).map_err(|e| source_error(py, path_or_name, e))?;
             (t, path_or_name.to_string())
         } else {
             match airloop_config::embedded().iter().find(|(n, _)| *n == path_or_name) {
@@ -236,17 +245,12 @@ impl PySystem {
                 None => {
                     return Err(match airloop_config::load(path_or_name) {
                         Err(e) => from_config(py, &e),
-                        Ok(_) => config_error(py, None, "not found", format!("{path_or_name}: not found")),
+                        Ok(_) => source_error(py, path_or_name, "not found"),
                     });
                 }
             }
         };
-        let (doc, sys) = no_panic(|| parse_doc(py, &text, &label))??;
-        Ok(PySystem {
-            doc,
-            label,
-            sys: Arc::new(sys),
-        })
+        Self::from_toml(py, &text, &label)
     }
 
     /// A system from the text of a system file; `label` names it in error messages.
@@ -265,8 +269,7 @@ impl PySystem {
     #[staticmethod]
     #[pyo3(signature = (json, label = "<dict>"))]
     fn from_json(py: Python<'_>, json: &str, label: &str) -> PyResult<Self> {
-        let v: serde_json::Value =
-            serde_json::from_str(json).map_err(|e| config_error(py, None, &e.to_string(), format!("{label}: {e}")))?;
+        let v: serde_json::Value = serde_json::from_str(json).map_err(|e| source_error(py, label, e))?;
         let t: toml::Table = toml::Table::try_from(v).map_err(|e| {
             config_error(
                 py,
@@ -275,7 +278,7 @@ impl PySystem {
                 format!("{label}: not a system file's shape: {e}"),
             )
         })?;
-        let text = toml::to_string(&t).map_err(|e| config_error(py, None, &e.to_string(), format!("{label}: {e}")))?;
+        let text = toml::to_string(&t).map_err(|e| source_error(py, label, e))?;
         Self::from_toml(py, &text, label)
     }
 
@@ -1068,7 +1071,7 @@ fn measured_log_path(
     opts: &airloop_analysis::LogCsvOptions,
 ) -> PyResult<airloop_analysis::MeasuredLog> {
     released(py, || airloop_analysis::read_log_csv_path(path, opts))?
-        .map_err(|e| config_error(py, None, &e.to_string(), format!("log '{path}': {e}")))
+        .map_err(|e| source_error(py, &format!("log '{path}'"), e))
 }
 
 /// A measured log given as named columns.
@@ -1078,8 +1081,7 @@ fn measured_log_columns(
     columns: Vec<Vec<f64>>,
     opts: &airloop_analysis::LogCsvOptions,
 ) -> PyResult<airloop_analysis::MeasuredLog> {
-    no_panic(|| airloop_analysis::log_from_columns(names, columns, opts))?
-        .map_err(|e| config_error(py, None, &e.to_string(), format!("log: {e}")))
+    no_panic(|| airloop_analysis::log_from_columns(names, columns, opts))?.map_err(|e| source_error(py, "log", e))
 }
 
 /// The indicators of a measured log, as `airloop analyze --json` computes them: the choices
@@ -1093,27 +1095,27 @@ fn analyze_log(
     window_s: Option<f64>,
 ) -> PyResult<String> {
     use airloop_analysis::{MeasuredError, MeasuredOptions, MeasuredRow, analyze_measured};
-    let bad = |py: Python<'_>, path: &str, m: String| config_error(py, Some(path), &m, format!("log: {m}"));
     let options = MeasuredOptions {
         valve_power_w,
         pump_power_w,
         window_s,
     };
     let a = analyze_measured(&log.record, &options).map_err(|e| match e {
-        MeasuredError::Window(w) => bad(py, "window", format!("window {w} s must be positive")),
-        MeasuredError::PumpPowerNeedsPumpColumn => bad(
+        MeasuredError::Window(w) => log_field_error(py, "window", &format!("window {w} s must be positive")),
+        MeasuredError::PumpPowerNeedsPumpColumn => log_field_error(
             py,
             "pump_power",
-            "pump_power needs a `pump` column (0/1) saying when the pump runs".into(),
+            "pump_power needs a `pump` column (0/1) saying when the pump runs",
         ),
-        MeasuredError::NoPumpPower => bad(
+        MeasuredError::NoPumpPower => log_field_error(
             py,
             "pump_power",
-            "the log has no pump_power_w column: give pump_power (W, drawn while the `pump` column is 1)".into(),
+            "the log has no pump_power_w column: give pump_power (W, drawn while the `pump` column is 1)",
         ),
-        MeasuredError::Log(e) => bad(py, "log", e.to_string()),
+        MeasuredError::Log(e) => log_field_error(py, "log", &e.to_string()),
     })?;
-    let mut row = serde_json::to_value(MeasuredRow::from(&a)).map_err(|e| bad(py, "log", e.to_string()))?;
+    let mut row =
+        serde_json::to_value(MeasuredRow::from(&a)).map_err(|e| log_field_error(py, "log", &e.to_string()))?;
     row["ignored_columns"] = log.ignored_columns.into();
     Ok(row.to_string())
 }
