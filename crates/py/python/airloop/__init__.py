@@ -969,7 +969,7 @@ def _table_columns(log: Any) -> Tuple[List[str], List[Any]]:
     )
 
 
-def _log_args(log: Any, tests: bool = True):
+def _log_args(log: Any, tests: bool = True) -> "_core.LogArgs":
     """The native fits' ``log`` argument: (path, names, columns, test codes, test labels)."""
     if isinstance(log, (str, os.PathLike)):
         return os.fspath(log), None, None, None, None
