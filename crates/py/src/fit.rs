@@ -21,7 +21,22 @@ use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use serde_json::{Value, json};
 
-use super::{PySystem, SimulationError, config_error, config_error_at, given, interruptible, mechanism_of, no_panic};
+use super::{
+    PySystem, SimulationError, config_error, config_error_at, f64s, field_error, given, interruptible, log_field_error,
+    measured_log_columns, measured_log_path, mechanism_of, ne_words, released,
+};
+
+/// A log as the package passes it, one argument (`airloop._log_args`): `(path, names,
+/// columns, test_codes, test_labels)`, a path or column names with one float64 byte buffer
+/// each, and the `test` column as int64 codes and their labels.
+#[derive(FromPyObject)]
+pub(crate) struct LogArg<'py>(
+    Option<String>,
+    Option<Vec<String>>,
+    Option<Vec<Bound<'py, PyBytes>>>,
+    Option<Bound<'py, PyBytes>>,
+    Option<Vec<String>>,
+);
 
 /// A bench log from Python.
 enum Log {
@@ -33,22 +48,9 @@ enum Log {
     },
 }
 
-fn f64s(b: &Bound<'_, PyBytes>) -> Vec<f64> {
-    b.as_bytes()
-        .chunks_exact(8)
-        .map(|c| f64::from_ne_bytes(c.try_into().unwrap_or([0; 8])))
-        .collect()
-}
-
 impl Log {
-    fn from_py(
-        py: Python<'_>,
-        path: Option<String>,
-        names: Option<Vec<String>>,
-        columns: Option<Vec<Bound<'_, PyBytes>>>,
-        test_codes: Option<Bound<'_, PyBytes>>,
-        test_labels: Option<Vec<String>>,
-    ) -> PyResult<Log> {
+    fn from_py(py: Python<'_>, log: LogArg<'_>) -> PyResult<Log> {
+        let LogArg(path, names, columns, test_codes, test_labels) = log;
         if let Some(p) = path {
             return Ok(Log::Path(p));
         }
@@ -56,17 +58,13 @@ impl Log {
         let columns: Vec<Vec<f64>> = columns.unwrap_or_default().iter().map(f64s).collect();
         let test = match (test_codes, test_labels) {
             (Some(c), Some(labels)) => {
-                let codes: Vec<i64> = c
-                    .as_bytes()
-                    .chunks_exact(8)
-                    .map(|c| i64::from_ne_bytes(c.try_into().unwrap_or([0; 8])))
-                    .collect();
+                let codes = ne_words(&c, i64::from_ne_bytes);
                 if let Some(i) = codes.iter().position(|&c| c < 0) {
                     let msg = format!(
                         "row {} (position {i}), column `test`: no label (a missing value); every row of a test log needs its test's label",
                         airloop_fit::column_row(i)
                     );
-                    return Err(config_error(py, Some("test"), &msg, format!("log: {msg}")));
+                    return Err(log_field_error(py, "test", &msg));
                 }
                 Some((codes.into_iter().map(|c| c as usize).collect(), labels))
             }
@@ -84,15 +82,13 @@ impl Log {
         from_file: impl FnOnce(&str) -> Result<T, LogError> + Send,
         from_columns: impl FnOnce(LogColumns<'_>) -> Result<T, LogError> + Send,
     ) -> PyResult<T> {
-        py.detach(|| {
-            no_panic(|| match self {
-                Log::Path(p) => from_file(p),
-                Log::Columns { names, columns, test } => from_columns(LogColumns {
-                    names,
-                    columns,
-                    test: test.as_ref().map(|(c, l)| (c.as_slice(), l.as_slice())),
-                }),
-            })
+        released(py, || match self {
+            Log::Path(p) => from_file(p),
+            Log::Columns { names, columns, test } => from_columns(LogColumns {
+                names,
+                columns,
+                test: test.as_ref().map(|(c, l)| (c.as_slice(), l.as_slice())),
+            }),
         })?
         .map_err(|e| self.error(py, e))
     }
@@ -144,9 +140,19 @@ fn log_error_place(e: &LogError) -> (Option<u64>, Option<String>) {
     }
 }
 
-fn fit_error(py: Python<'_>, keyword_of: &dyn Fn(&str) -> String, e: &FitError) -> PyErr {
+/// The Python keyword of a request's field that a fit's error names (the library's fields are
+/// in SI: `tank_volume_m3` is given as `tank_volume`).
+fn keyword_of(field: &str) -> &str {
+    match field {
+        "poly_degree" => "degree",
+        "tank_volume_m3" => "tank_volume",
+        f => f,
+    }
+}
+
+fn fit_error(py: Python<'_>, e: &FitError) -> PyErr {
     let path = match e {
-        FitError::InvalidParameter { name, .. } => Some(keyword_of(name)),
+        FitError::InvalidParameter { name, .. } => Some(keyword_of(name).to_string()),
         FitError::MissingInput { column, .. } => Some(column.to_string()),
         FitError::InvalidName { .. } => Some("name".to_string()),
         _ => None,
@@ -160,13 +166,30 @@ fn fit_error(py: Python<'_>, keyword_of: &dyn Fn(&str) -> String, e: &FitError) 
     )
 }
 
+fn characterize_error(py: Python<'_>, e: CharacterizeError) -> PyErr {
+    let (CharacterizeError::Fit(e) | CharacterizeError::Name(e)) = e;
+    fit_error(py, &e)
+}
+
+/// The argument `name`'s value among `options` (its spelling, its value).
+fn choice<T: Copy>(py: Python<'_>, name: &str, value: &str, options: &[(&str, T)]) -> PyResult<T> {
+    match options.iter().find(|(s, _)| *s == value) {
+        Some(&(_, v)) => Ok(v),
+        None => {
+            let allowed: Vec<&str> = options.iter().map(|(s, _)| *s).collect();
+            let msg = format!("{name} '{value}': one of {}", allowed.join(", "));
+            Err(field_error(py, name, &msg))
+        }
+    }
+}
+
 /// A quantity argument in SI: a number, or text with a unit of `dimension`.
 fn si(py: Python<'_>, name: &str, v: &Bound<'_, PyAny>, dimension: Dimension) -> PyResult<f64> {
     let x = match given(py, name, v)? {
         super::Given::Number(x) => x,
         super::Given::Text(t) => units::read(t.trim(), dimension, RHO_N)
             .map(|r| r.si)
-            .map_err(|e| config_error(py, Some(name), &e.to_string(), format!("{name}: {e}")))?,
+            .map_err(|e| field_error(py, name, &e.to_string()))?,
     };
     Ok(x)
 }
@@ -174,8 +197,7 @@ fn si(py: Python<'_>, name: &str, v: &Bound<'_, PyAny>, dimension: Dimension) ->
 fn positive(py: Python<'_>, name: &str, v: &Bound<'_, PyAny>, dimension: Dimension) -> PyResult<f64> {
     let x = si(py, name, v, dimension)?;
     if !(x > 0.0) {
-        let msg = format!("{x} must be positive");
-        return Err(config_error(py, Some(name), &msg, format!("{name}: {msg}")));
+        return Err(field_error(py, name, &format!("{x} must be positive")));
     }
     Ok(x)
 }
@@ -208,30 +230,23 @@ fn model_json(e: &Estimates, q: &FitQuality) -> Value {
 
 /// `airloop fit pump`: see `airloop.fit_pump`.
 #[pyfunction]
-#[pyo3(signature = (path, names, columns, test_codes, test_labels, tank_volume, degree=3, power=false, curve="linear", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (log, tank_volume, degree=3, power=false, curve="linear", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
 pub(crate) fn fit_pump(
     py: Python<'_>,
-    path: Option<String>,
-    names: Option<Vec<String>>,
-    columns: Option<Vec<Bound<'_, PyBytes>>>,
-    test_codes: Option<Bound<'_, PyBytes>>,
-    test_labels: Option<Vec<String>>,
+    log: LogArg<'_>,
     tank_volume: &Bound<'_, PyAny>,
     degree: usize,
     power: bool,
     curve: &str,
     max_log_bytes: u64,
 ) -> PyResult<String> {
-    let log = Log::from_py(py, path, names, columns, test_codes, test_labels)?;
-    let curve = match curve {
-        "linear" => CurveForm::Linear,
-        "polynomial" => CurveForm::Polynomial,
-        other => {
-            let msg = format!("curve '{other}': one of linear, polynomial");
-            return Err(config_error(py, Some("curve"), &msg, format!("curve: {msg}")));
-        }
-    };
+    let log = Log::from_py(py, log)?;
+    let curve = choice(
+        py,
+        "curve",
+        curve,
+        &[("linear", CurveForm::Linear), ("polynomial", CurveForm::Polynomial)],
+    )?;
     let request = PumpRequest {
         tank_volume_m3: positive(py, "tank_volume", tank_volume, Dimension::Volume)?,
         degree,
@@ -244,19 +259,7 @@ pub(crate) fn fit_pump(
         |p| airloop_fit::read_pump_log_file(p, lim),
         |c| airloop_fit::pump_log_from_columns(c, lim),
     )?;
-    let c = py
-        .detach(|| no_panic(|| characterize_pump(&pump_log, request)))?
-        .map_err(|e| {
-            fit_error(
-                py,
-                &|n| match n {
-                    "poly_degree" => "degree".into(),
-                    "tank_volume_m3" => "tank_volume".into(),
-                    n => n.into(),
-                },
-                &e,
-            )
-        })?;
+    let c = released(py, || characterize_pump(&pump_log, request))?.map_err(|e| fit_error(py, &e))?;
     let mut models = serde_json::Map::new();
     models.insert("linear".into(), model_json(&c.flow_linear, &c.flow.linear.quality));
     models.insert(
@@ -279,31 +282,27 @@ pub(crate) fn fit_pump(
 
 /// `airloop fit flow`: see `airloop.fit_flow`.
 #[pyfunction]
-#[pyo3(signature = (path, names, columns, test_codes, test_labels, upstream_volume, model="both", free_m=false, name="valve", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (log, upstream_volume, model="both", free_m=false, name="valve", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
 pub(crate) fn fit_flow(
     py: Python<'_>,
-    path: Option<String>,
-    names: Option<Vec<String>>,
-    columns: Option<Vec<Bound<'_, PyBytes>>>,
-    test_codes: Option<Bound<'_, PyBytes>>,
-    test_labels: Option<Vec<String>>,
+    log: LogArg<'_>,
     upstream_volume: &Bound<'_, PyAny>,
     model: &str,
     free_m: bool,
     name: &str,
     max_log_bytes: u64,
 ) -> PyResult<String> {
-    let log = Log::from_py(py, path, names, columns, test_codes, test_labels)?;
-    let models = match model {
-        "iso6358" => FlowModels::Iso6358,
-        "quartic" => FlowModels::Quartic,
-        "both" => FlowModels::Both,
-        other => {
-            let msg = format!("model '{other}': one of iso6358, quartic, both");
-            return Err(config_error(py, Some("model"), &msg, format!("model: {msg}")));
-        }
-    };
+    let log = Log::from_py(py, log)?;
+    let models = choice(
+        py,
+        "model",
+        model,
+        &[
+            ("iso6358", FlowModels::Iso6358),
+            ("quartic", FlowModels::Quartic),
+            ("both", FlowModels::Both),
+        ],
+    )?;
     let request = FlowRequest {
         upstream_volume_m3: positive(py, "upstream_volume", upstream_volume, Dimension::Volume)?,
         models,
@@ -316,11 +315,7 @@ pub(crate) fn fit_flow(
         |p| airloop_fit::read_flow_log_file(p, lim),
         |c| airloop_fit::flow_log_from_columns(c, lim),
     )?;
-    let c = py
-        .detach(|| no_panic(|| characterize_flow(&tests, &request)))?
-        .map_err(|e| match e {
-            CharacterizeError::Fit(e) | CharacterizeError::Name(e) => fit_error(py, &|n| n.to_string(), &e),
-        })?;
+    let c = released(py, || characterize_flow(&tests, &request))?.map_err(|e| characterize_error(py, e))?;
     let mut out = serde_json::Map::new();
     if let (Some(f), Some(e)) = (&c.iso6358, &c.iso6358_estimate) {
         out.insert("iso6358".into(), model_json(e, &f.quality));
@@ -346,15 +341,11 @@ pub(crate) fn fit_flow(
 
 /// `airloop fit valve`: see `airloop.fit_valve`.
 #[pyfunction]
-#[pyo3(signature = (path, names, columns, test_codes, test_labels, tank_volume, c, b, m=None, pulse=None, name="valve", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
+#[pyo3(signature = (log, tank_volume, c, b, m=None, pulse=None, name="valve", max_log_bytes=DEFAULT_MAX_LOG_BYTES))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn fit_valve(
     py: Python<'_>,
-    path: Option<String>,
-    names: Option<Vec<String>>,
-    columns: Option<Vec<Bound<'_, PyBytes>>>,
-    test_codes: Option<Bound<'_, PyBytes>>,
-    test_labels: Option<Vec<String>>,
+    log: LogArg<'_>,
     tank_volume: &Bound<'_, PyAny>,
     c: &Bound<'_, PyAny>,
     b: f64,
@@ -363,15 +354,22 @@ pub(crate) fn fit_valve(
     name: &str,
     max_log_bytes: u64,
 ) -> PyResult<String> {
-    let log = Log::from_py(py, path, names, columns, test_codes, test_labels)?;
-    let bad = |what: &str, msg: String| config_error(py, Some(what), &msg, format!("{what}: {msg}"));
+    let log = Log::from_py(py, log)?;
     // The CLI's ranges (cli::cmd::fit::{critical_ratio, subsonic_exponent}).
     if !(0.0..1.0).contains(&b) {
-        return Err(bad("b", format!("critical pressure ratio {b} must be in [0, 1)")));
+        return Err(field_error(
+            py,
+            "b",
+            &format!("critical pressure ratio {b} must be in [0, 1)"),
+        ));
     }
     let m = m.unwrap_or(0.5);
     if !(m > 0.0 && m <= 5.0) {
-        return Err(bad("m", format!("subsonic exponent {m} must be in (0, 5]")));
+        return Err(field_error(
+            py,
+            "m",
+            &format!("subsonic exponent {m} must be in (0, 5]"),
+        ));
     }
     let request = ValveRequest::iso6358(
         positive(py, "tank_volume", tank_volume, Dimension::Volume)?,
@@ -390,18 +388,7 @@ pub(crate) fn fit_valve(
         |p| airloop_fit::read_valve_pulse_log_file(p, pulse, lim),
         |c| airloop_fit::valve_pulse_log_from_columns(c, pulse, lim),
     )?;
-    let ch = py
-        .detach(|| no_panic(|| characterize_valve(&pulses, &request)))?
-        .map_err(|e| match e {
-            CharacterizeError::Fit(e) | CharacterizeError::Name(e) => fit_error(
-                py,
-                &|n| match n {
-                    "tank_volume_m3" => "tank_volume".into(),
-                    n => n.into(),
-                },
-                &e,
-            ),
-        })?;
+    let ch = released(py, || characterize_valve(&pulses, &request))?.map_err(|e| characterize_error(py, e))?;
     let lengths: Vec<f64> = pulses.iter().map(|p| p.pulse_s).collect();
     let v = json!({
         "kind": "valve",
@@ -415,14 +402,12 @@ pub(crate) fn fit_valve(
 
 /// `airloop calibrate`: see `airloop.calibrate`.
 #[pyfunction]
-#[pyo3(signature = (system, path, names, columns, free, mechanism=None, nodes=None, start=None, every=1, max_iterations=30, max_samples=DEFAULT_MAX_RECORD_SAMPLES, max_log_bytes=DEFAULT_MAX_LOG_BYTES, system_mode=false))]
+#[pyo3(signature = (system, log, free, mechanism=None, nodes=None, start=None, every=1, max_iterations=30, max_samples=DEFAULT_MAX_RECORD_SAMPLES, max_log_bytes=DEFAULT_MAX_LOG_BYTES, system_mode=false))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn calibrate_system(
     py: Python<'_>,
     system: PyRef<'_, PySystem>,
-    path: Option<String>,
-    names: Option<Vec<String>>,
-    columns: Option<Vec<Bound<'_, PyBytes>>>,
+    log: LogArg<'_>,
     free: Vec<String>,
     mechanism: Option<&str>,
     nodes: Option<Vec<String>>,
@@ -434,13 +419,12 @@ pub(crate) fn calibrate_system(
     system_mode: bool,
 ) -> PyResult<String> {
     let sys: Arc<System> = system.sys.clone();
-    let bad = |what: &str, msg: String| config_error(py, Some(what), &msg, format!("{what}: {msg}"));
     if every == 0 {
-        return Err(bad("every", "every = 0: use every N-th row with N >= 1".into()));
+        return Err(field_error(py, "every", "every = 0: use every N-th row with N >= 1"));
     }
     let free: Vec<FreeParam> = free
         .iter()
-        .map(|f| FreeParam::parse(f).map_err(|e| bad("free", e)))
+        .map(|f| FreeParam::parse(f).map_err(|e| field_error(py, "free", &e)))
         .collect::<PyResult<_>>()?;
     let program = match mechanism {
         Some(m) => Program::Template(mechanism_of(py, &sys, m)?),
@@ -448,14 +432,18 @@ pub(crate) fn calibrate_system(
     };
     let controller = sys
         .controller(program, &sys.controller.thresholds)
-        .map_err(|e| bad("mechanism", e.to_string()))?;
+        .map_err(|e| field_error(py, "mechanism", &e.to_string()))?;
     let mut network = sys.network.clone();
     if let Some(start) = start {
         for (k, v) in start.iter() {
             let key: String = k.extract()?;
-            let p = FreeParam::parse(&key).map_err(|e| bad("start", e))?;
+            let p = FreeParam::parse(&key).map_err(|e| field_error(py, "start", &e))?;
             if !free.contains(&p) {
-                return Err(bad("start", format!("{key}: not among the free parameters")));
+                return Err(field_error(
+                    py,
+                    "start",
+                    &format!("{key}: not among the free parameters"),
+                ));
             }
             let dim = match p {
                 FreeParam::ValveC { .. } => Dimension::SonicConductance,
@@ -464,7 +452,7 @@ pub(crate) fn calibrate_system(
                 FreeParam::ValveTau { .. } => Dimension::Time,
             };
             let x = positive(py, &format!("start[{key}]"), &v, dim)?;
-            set_param(&mut network, &p, x).map_err(|e| bad("start", format!("{key}: {e}")))?;
+            set_param(&mut network, &p, x).map_err(|e| field_error(py, "start", &format!("{key}: {e}")))?;
         }
     }
     // The measured log, read as `analyze` reads it, at the system's atmosphere.
@@ -472,28 +460,24 @@ pub(crate) fn calibrate_system(
         atmosphere_pa: network.air.p_atm_pa,
         ..Default::default()
     };
-    let log = match (&path, names, columns) {
-        (Some(p), _, _) => {
-            let size = std::fs::metadata(p).map(|m| m.len()).unwrap_or(0);
+    let log = match Log::from_py(py, log)? {
+        Log::Path(p) => {
+            let size = std::fs::metadata(&p).map(|m| m.len()).unwrap_or(0);
             if size > max_log_bytes {
-                return Err(bad(
+                return Err(field_error(
+                    py,
                     "log",
-                    format!("'{p}': {size} bytes, above max_log_bytes = {max_log_bytes}"),
+                    &format!("'{p}': {size} bytes, above max_log_bytes = {max_log_bytes}"),
                 ));
             }
-            py.detach(|| no_panic(|| airloop_analysis::read_log_csv_path(p, &opts)))?
-                .map_err(|e| config_error(py, None, &e.to_string(), format!("log '{p}': {e}")))?
+            measured_log_path(py, &p, &opts)?
         }
-        (None, names, columns) => {
-            let cols: Vec<Vec<f64>> = columns.unwrap_or_default().iter().map(f64s).collect();
-            no_panic(|| airloop_analysis::log_from_columns(&names.unwrap_or_default(), cols, &opts))?
-                .map_err(|e| config_error(py, None, &e.to_string(), format!("log: {e}")))?
-        }
+        Log::Columns { names, columns, .. } => measured_log_columns(py, &names, columns, &opts)?,
     };
     let node_names: Vec<&str> = network.nodes.iter().map(|n| n.name.as_str()).collect();
     let tank = node_names.get(sys.layout.tank).copied().unwrap_or("tank");
     let measured = measured_trace(&log.record, tank, &node_names, &nodes.unwrap_or_default(), every)
-        .map_err(|e| bad("log", e.message("nodes", "every")))?;
+        .map_err(|e| field_error(py, "log", &e.message("nodes", "every")))?;
     let cancel = Arc::new(AtomicBool::new(false));
     let mut sim = Options {
         mode: if system_mode {
@@ -517,7 +501,7 @@ pub(crate) fn calibrate_system(
     })?
     .map_err(|e| match e {
         CalibrateError::Sim(s) => SimulationError::new_err(format!("calibrate {}: {s}", sys.name)),
-        e => bad("free", format!("calibrate {}: {e}", sys.name)),
+        e => field_error(py, "free", &format!("calibrate {}: {e}", sys.name)),
     })?;
     let np = res.params.len();
     let params: Vec<Value> = res

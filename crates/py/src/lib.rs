@@ -17,7 +17,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use airloop_config::units::{self, Dimension};
 use airloop_config::{Program, System, edit};
 use airloop_control::{Commands, Mechanism, PhaseController};
-use airloop_engine::{Cosim, CosimError, External, MassAccount, Mode, Options, Progress, Trace};
+use airloop_engine::{Cosim, CosimError, EnergyTotals, External, MassAccount, Mode, Options, Progress, Trace};
 use airloop_lab::{Experiment, ResultRow, RunResult, SweepGrid};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -37,6 +37,24 @@ pyo3::create_exception!(
     PyRuntimeError,
     "A simulation that could not be carried out (the integrator failed, a step budget ran out)."
 );
+
+/// A `ConfigError` about the argument or field `name`: `.path` is `name`, the text
+/// `"{name}: {message}"`.
+fn field_error(py: Python<'_>, name: &str, message: &str) -> PyErr {
+    config_error(py, Some(name), message, format!("{name}: {message}"))
+}
+
+/// A `ConfigError` about a whole input `source` (a file, a label, a log), naming no field:
+/// the text `"{source}: {e}"`.
+fn source_error(py: Python<'_>, source: &str, e: impl std::fmt::Display) -> PyErr {
+    let message = e.to_string();
+    config_error(py, None, &message, format!("{source}: {message}"))
+}
+
+/// A `ConfigError` about the column or option `field` of a log: the text `"log: {message}"`.
+fn log_field_error(py: Python<'_>, field: &str, message: &str) -> PyErr {
+    config_error(py, Some(field), message, format!("log: {message}"))
+}
 
 /// A `ConfigError` with its attributes.
 fn config_error(py: Python<'_>, path: Option<&str>, message: &str, full: String) -> PyErr {
@@ -115,6 +133,12 @@ fn interruptible<T: Send>(py: Python<'_>, cancel: &AtomicBool, f: impl FnOnce() 
     })
 }
 
+/// Runs `f` with the interpreter lock released (other Python threads run meanwhile), a panic
+/// turned into a `RuntimeError` as by `no_panic`.
+fn released<T: Send>(py: Python<'_>, f: impl FnOnce() -> T + Send) -> PyResult<T> {
+    py.detach(|| no_panic(f))
+}
+
 /// Runs `f` and turns a panic into a `RuntimeError` (a bug of airloop, never of the input).
 fn no_panic<T>(f: impl FnOnce() -> T) -> PyResult<T> {
     catch_unwind(AssertUnwindSafe(f)).map_err(|p| {
@@ -150,18 +174,13 @@ fn given(py: Python<'_>, name: &str, v: &Bound<'_, PyAny>) -> PyResult<Given> {
     }
     match v.extract::<f64>() {
         Ok(x) if x.is_finite() => Ok(Given::Number(x)),
-        Ok(x) => Err(config_error(
-            py,
-            Some(name),
-            &format!("{x} is not a finite number"),
-            format!("{name}: {x} is not a finite number"),
-        )),
+        Ok(x) => Err(field_error(py, name, &format!("{x} is not a finite number"))),
         Err(_) => {
             let msg = format!(
                 "expected a number (SI) or a string with a unit such as \"75 kPa\", got {}",
                 v.get_type().name().map(|n| n.to_string()).unwrap_or_default()
             );
-            Err(config_error(py, Some(name), &msg, format!("{name}: {msg}")))
+            Err(field_error(py, name, &msg))
         }
     }
 }
@@ -184,8 +203,7 @@ fn quantity(
                 Dimension::Pressure => units::pressure_gauge(t.trim(), p_atm_pa),
                 d => units::read(t.trim(), d, 0.0).map(|r| r.si),
             };
-            r.map(Some)
-                .map_err(|e| config_error(py, Some(name), &e.to_string(), format!("{name}: {e}")))
+            r.map(Some).map_err(|e| field_error(py, name, &e.to_string()))
         }
     }
 }
@@ -206,9 +224,7 @@ struct PySystem {
 fn parse_doc(py: Python<'_>, text: &str, label: &str) -> PyResult<(toml::Table, System)> {
     let sys = airloop_config::parse(text, label).map_err(|e| from_config(py, &e))?;
     // The text parsed as a system, so it is valid TOML.
-    let doc: toml::Table = text
-        .parse()
-        .map_err(|e| config_error(py, None, &format!("{e}"), format!("{label}: {e}")))?;
+    let doc: toml::Table = text.parse().map_err(|e| source_error(py, label, e))?;
     Ok((doc, sys))
 }
 
@@ -221,8 +237,7 @@ impl PySystem {
         let (text, label) = if p.is_file() {
             // Read by config's own loader first so that an unreadable file has its message.
             airloop_config::load(path_or_name).map_err(|e| from_config(py, &e))?;
-            let t = std::fs::read_to_string(p)
-                .map_err(|e| config_error(py, None, &e.to_string(), format!("{path_or_name}: {e}")))?;
+            let t = std::fs::read_to_string(p).map_err(|e| source_error(py, path_or_name, e))?;
             (t, path_or_name.to_string())
         } else {
             match airloop_config::embedded().iter().find(|(n, _)| *n == path_or_name) {
@@ -230,17 +245,12 @@ impl PySystem {
                 None => {
                     return Err(match airloop_config::load(path_or_name) {
                         Err(e) => from_config(py, &e),
-                        Ok(_) => config_error(py, None, "not found", format!("{path_or_name}: not found")),
+                        Ok(_) => source_error(py, path_or_name, "not found"),
                     });
                 }
             }
         };
-        let (doc, sys) = no_panic(|| parse_doc(py, &text, &label))??;
-        Ok(PySystem {
-            doc,
-            label,
-            sys: Arc::new(sys),
-        })
+        Self::from_toml(py, &text, &label)
     }
 
     /// A system from the text of a system file; `label` names it in error messages.
@@ -259,8 +269,7 @@ impl PySystem {
     #[staticmethod]
     #[pyo3(signature = (json, label = "<dict>"))]
     fn from_json(py: Python<'_>, json: &str, label: &str) -> PyResult<Self> {
-        let v: serde_json::Value =
-            serde_json::from_str(json).map_err(|e| config_error(py, None, &e.to_string(), format!("{label}: {e}")))?;
+        let v: serde_json::Value = serde_json::from_str(json).map_err(|e| source_error(py, label, e))?;
         let t: toml::Table = toml::Table::try_from(v).map_err(|e| {
             config_error(
                 py,
@@ -269,7 +278,7 @@ impl PySystem {
                 format!("{label}: not a system file's shape: {e}"),
             )
         })?;
-        let text = toml::to_string(&t).map_err(|e| config_error(py, None, &e.to_string(), format!("{label}: {e}")))?;
+        let text = toml::to_string(&t).map_err(|e| source_error(py, label, e))?;
         Self::from_toml(py, &text, label)
     }
 
@@ -472,11 +481,8 @@ impl PySystem {
         jobs: Option<usize>,
         max_runs: usize,
     ) -> PyResult<String> {
-        let (grid, base) = self.sweep_grid(py, p_high, dp, mechanisms, p_low, duration, events, max_runs)?;
-        let mut exps = grid.experiments(&base);
-        for e in &exps {
-            check_thresholds(py, &self.sys, e, e.mechanism)?;
-        }
+        let wp = WorkingPoint::read(py, &self.sys, None, p_low, None, duration, events)?;
+        let mut exps = self.sweep_experiments(py, p_high, dp, mechanisms, &wp, max_runs)?;
         // On Ctrl-C the runs not yet started are skipped and those under way stop at their
         // next step (the engine's cancel flag), so the KeyboardInterrupt comes at once.
         let cancel = Arc::new(AtomicBool::new(false));
@@ -524,11 +530,8 @@ impl PySystem {
         mechanisms: Option<Vec<String>>,
         max_runs: usize,
     ) -> PyResult<Vec<(String, f64, f64)>> {
-        let (grid, base) = self.sweep_grid(py, p_high, dp, mechanisms, None, None, false, max_runs)?;
-        let exps = grid.experiments(&base);
-        for e in &exps {
-            check_thresholds(py, &self.sys, e, e.mechanism)?;
-        }
+        let wp = WorkingPoint::read(py, &self.sys, None, None, None, None, false)?;
+        let exps = self.sweep_experiments(py, p_high, dp, mechanisms, &wp, max_runs)?;
         Ok(exps
             .iter()
             .map(|e| (e.mechanism.as_str().to_string(), e.p_high_pa, e.dp_pa))
@@ -537,21 +540,18 @@ impl PySystem {
 }
 
 impl PySystem {
-    /// The grid of a sweep and its base experiment, bounded by `max_runs` before it is built.
-    #[allow(clippy::too_many_arguments)]
-    fn sweep_grid(
+    /// The experiments of a sweep's grid at the working point `wp`, in the grid's order, each
+    /// one's thresholds checked; the grid bounded by `max_runs` before it is built.
+    fn sweep_experiments(
         &self,
         py: Python<'_>,
         p_high: Option<Vec<Bound<'_, PyAny>>>,
         dp: Option<Vec<Bound<'_, PyAny>>>,
         mechanisms: Option<Vec<String>>,
-        p_low: Option<&Bound<'_, PyAny>>,
-        duration: Option<&Bound<'_, PyAny>>,
-        events: bool,
+        wp: &WorkingPoint,
         max_runs: usize,
-    ) -> PyResult<(SweepGrid, Experiment)> {
+    ) -> PyResult<Vec<Experiment>> {
         let atm = self.sys.network.air.p_atm_pa;
-        let wp = WorkingPoint::read(py, &self.sys, None, p_low, None, duration, events)?;
         let ms: Vec<Mechanism> = match mechanisms {
             Some(ms) => ms
                 .iter()
@@ -580,7 +580,11 @@ impl PySystem {
             let msg = format!("the grid has {runs} runs, more than max_runs = {max_runs} (raise max_runs to run it)");
             return Err(config_error(py, Some("max_runs"), &msg, msg.clone()));
         }
-        Ok((grid, base))
+        let exps = grid.experiments(&base);
+        for e in &exps {
+            check_thresholds(py, &self.sys, e, e.mechanism)?;
+        }
+        Ok(exps)
     }
 }
 
@@ -594,7 +598,7 @@ fn failed_row(e: &Experiment, why: String) -> ResultRow {
 fn mechanism_of(py: Python<'_>, sys: &System, m: &str) -> PyResult<Mechanism> {
     let mech: Mechanism = m.parse().map_err(|e: airloop_control::UnknownMechanism| {
         let msg = format!("{e}; one of: {}", Mechanism::ALL.map(|m| m.as_str()).join(", "));
-        config_error(py, Some("mechanism"), &msg, format!("mechanism: {msg}"))
+        field_error(py, "mechanism", &msg)
     })?;
     sys.check_mechanism(mech)
         .map_err(|msg| config_error(py, Some("mechanism"), &msg, msg.clone()))?;
@@ -626,7 +630,7 @@ impl WorkingPoint {
             && d <= 0.0
         {
             let msg = format!("duration {d} s must be positive");
-            return Err(config_error(py, Some("duration"), &msg, format!("duration: {msg}")));
+            return Err(field_error(py, "duration", &msg));
         }
         Ok(WorkingPoint {
             p_high: quantity(py, "p_high", p_high, Dimension::Pressure, atm)?,
@@ -699,7 +703,7 @@ fn check_thresholds(py: Python<'_>, sys: &System, exp: &Experiment, mech: Mechan
             exp.dp_pa / 1e3,
             mech.as_str()
         );
-        config_error(py, Some(field), &msg, format!("{field}: {msg}"))
+        field_error(py, field, &msg)
     })
 }
 
@@ -772,6 +776,17 @@ fn trace_column<'py>(py: Python<'py>, t: &Trace, key: &str) -> PyResult<Bound<'p
     }
 }
 
+/// Valve and pump electric energy, J, and on-times, s, as `airloop.Run.energy` and
+/// `Cosim.energy` give them.
+fn energy_dict<'py>(py: Python<'py>, e: &EnergyTotals) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("valve_energy_j", e.valve_energy_j)?;
+    d.set_item("pump_energy_j", e.pump_energy_j)?;
+    d.set_item("pump_on_s", e.pump_on_s)?;
+    d.set_item("valve_on_s", &e.valve_on_s)?;
+    Ok(d)
+}
+
 fn mass_dict<'py>(py: Python<'py>, m: &MassAccount) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("imbalance_kg", m.imbalance_kg())?;
@@ -820,13 +835,7 @@ impl PyRun {
         self.r.outcome.final_p_abs_pa.clone()
     }
     fn energy<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let e = &self.r.outcome.energy;
-        let d = PyDict::new(py);
-        d.set_item("valve_energy_j", e.valve_energy_j)?;
-        d.set_item("pump_energy_j", e.pump_energy_j)?;
-        d.set_item("pump_on_s", e.pump_on_s)?;
-        d.set_item("valve_on_s", &e.valve_on_s)?;
-        Ok(d)
+        energy_dict(py, &self.r.outcome.energy)
     }
 }
 
@@ -854,7 +863,9 @@ struct PyCosim {
     /// Declared (and dropped, see `Drop`) before `owned`, which it borrows.
     cs: Option<AnyCosim>,
     owned: *mut Owned,
+    #[pyo3(get)]
     node_names: Vec<String>,
+    #[pyo3(get)]
     valve_names: Vec<String>,
 }
 
@@ -927,13 +938,10 @@ impl PyCosim {
                 Cosim::plant_only(net, opts).map(AnyCosim::Plant)
             }
         });
-        let cs = match cs {
-            Ok(Ok(cs)) => cs,
-            Ok(Err(e)) => {
-                drop(unsafe { Box::from_raw(owned) });
-                return Err(cosim_err(e));
-            }
+        let cs = match cs.and_then(|r| r.map_err(cosim_err)) {
+            Ok(cs) => cs,
             Err(e) => {
+                // SAFETY: nothing borrows `owned`: the Cosim that would have was not made.
                 drop(unsafe { Box::from_raw(owned) });
                 return Err(e);
             }
@@ -983,14 +991,6 @@ impl PyCosim {
     fn controller_inside(&mut self) -> bool {
         with_cs!(self, c => c.controller_inside())
     }
-    #[getter]
-    fn node_names(&self) -> Vec<String> {
-        self.node_names.clone()
-    }
-    #[getter]
-    fn valve_names(&self) -> Vec<String> {
-        self.valve_names.clone()
-    }
     /// Absolute pressure of each node, Pa.
     fn pressures(&mut self) -> Vec<f64> {
         with_cs!(self, c => c.pressures().to_vec())
@@ -1030,13 +1030,7 @@ impl PyCosim {
     }
     /// Energy totals since t = 0: valve and pump electric energy, J; on-times, s.
     fn energy<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let e = with_cs!(self, c => c.energy().clone());
-        let d = PyDict::new(py);
-        d.set_item("valve_energy_j", e.valve_energy_j)?;
-        d.set_item("pump_energy_j", e.pump_energy_j)?;
-        d.set_item("pump_on_s", e.pump_on_s)?;
-        d.set_item("valve_on_s", e.valve_on_s)?;
-        Ok(d)
+        with_cs!(self, c => energy_dict(py, c.energy()))
     }
     /// The mass account since t = 0 (held, exchanged with the atmosphere, pumped), kg.
     fn mass_account<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
@@ -1056,6 +1050,40 @@ fn gauge_pa(py: Python<'_>, text: &str, p_atm_pa: f64) -> PyResult<f64> {
 // ---------------------------------------------------------------------------------------------
 // Measured logs
 
+/// A byte buffer from Python (numpy's `tobytes()`) as native-endian 8-byte values: float64
+/// columns, int64 codes.
+fn ne_words<T>(b: &Bound<'_, PyBytes>, from: fn([u8; 8]) -> T) -> Vec<T> {
+    b.as_bytes()
+        .chunks_exact(8)
+        .map(|c| from(c.try_into().unwrap_or([0; 8])))
+        .collect()
+}
+
+fn f64s(b: &Bound<'_, PyBytes>) -> Vec<f64> {
+    ne_words(b, f64::from_ne_bytes)
+}
+
+/// A measured log file (the `airloop analyze` CSV format), read with the interpreter lock
+/// released; `analyze_path` and `calibrate_system` read theirs here.
+fn measured_log_path(
+    py: Python<'_>,
+    path: &str,
+    opts: &airloop_analysis::LogCsvOptions,
+) -> PyResult<airloop_analysis::MeasuredLog> {
+    released(py, || airloop_analysis::read_log_csv_path(path, opts))?
+        .map_err(|e| source_error(py, &format!("log '{path}'"), e))
+}
+
+/// A measured log given as named columns.
+fn measured_log_columns(
+    py: Python<'_>,
+    names: &[String],
+    columns: Vec<Vec<f64>>,
+    opts: &airloop_analysis::LogCsvOptions,
+) -> PyResult<airloop_analysis::MeasuredLog> {
+    no_panic(|| airloop_analysis::log_from_columns(names, columns, opts))?.map_err(|e| source_error(py, "log", e))
+}
+
 /// The indicators of a measured log, as `airloop analyze --json` computes them: the choices
 /// of window, valve power and pump power are `airloop_analysis::analyze_measured`'s; only the
 /// messages name Python's keywords.
@@ -1067,27 +1095,27 @@ fn analyze_log(
     window_s: Option<f64>,
 ) -> PyResult<String> {
     use airloop_analysis::{MeasuredError, MeasuredOptions, MeasuredRow, analyze_measured};
-    let bad = |py: Python<'_>, path: &str, m: String| config_error(py, Some(path), &m, format!("log: {m}"));
     let options = MeasuredOptions {
         valve_power_w,
         pump_power_w,
         window_s,
     };
     let a = analyze_measured(&log.record, &options).map_err(|e| match e {
-        MeasuredError::Window(w) => bad(py, "window", format!("window {w} s must be positive")),
-        MeasuredError::PumpPowerNeedsPumpColumn => bad(
+        MeasuredError::Window(w) => log_field_error(py, "window", &format!("window {w} s must be positive")),
+        MeasuredError::PumpPowerNeedsPumpColumn => log_field_error(
             py,
             "pump_power",
-            "pump_power needs a `pump` column (0/1) saying when the pump runs".into(),
+            "pump_power needs a `pump` column (0/1) saying when the pump runs",
         ),
-        MeasuredError::NoPumpPower => bad(
+        MeasuredError::NoPumpPower => log_field_error(
             py,
             "pump_power",
-            "the log has no pump_power_w column: give pump_power (W, drawn while the `pump` column is 1)".into(),
+            "the log has no pump_power_w column: give pump_power (W, drawn while the `pump` column is 1)",
         ),
-        MeasuredError::Log(e) => bad(py, "log", e.to_string()),
+        MeasuredError::Log(e) => log_field_error(py, "log", &e.to_string()),
     })?;
-    let mut row = serde_json::to_value(MeasuredRow::from(&a)).map_err(|e| bad(py, "log", e.to_string()))?;
+    let mut row =
+        serde_json::to_value(MeasuredRow::from(&a)).map_err(|e| log_field_error(py, "log", &e.to_string()))?;
     row["ignored_columns"] = log.ignored_columns.into();
     Ok(row.to_string())
 }
@@ -1102,10 +1130,7 @@ fn analyze_path(
     pump_power_w: Option<f64>,
     window_s: Option<f64>,
 ) -> PyResult<String> {
-    let opts = airloop_analysis::LogCsvOptions::default();
-    let log = py
-        .detach(|| no_panic(|| airloop_analysis::read_log_csv_path(path, &opts)))?
-        .map_err(|e| config_error(py, None, &e.to_string(), format!("log '{path}': {e}")))?;
+    let log = measured_log_path(py, path, &airloop_analysis::LogCsvOptions::default())?;
     no_panic(|| analyze_log(py, log, valve_power_w, pump_power_w, window_s))?
 }
 
@@ -1120,18 +1145,8 @@ fn analyze_columns(
     pump_power_w: Option<f64>,
     window_s: Option<f64>,
 ) -> PyResult<String> {
-    let cols: Vec<Vec<f64>> = columns
-        .iter()
-        .map(|b| {
-            b.as_bytes()
-                .chunks_exact(8)
-                .map(|c| f64::from_ne_bytes(c.try_into().unwrap_or([0; 8])))
-                .collect()
-        })
-        .collect();
-    let opts = airloop_analysis::LogCsvOptions::default();
-    let log = no_panic(|| airloop_analysis::log_from_columns(&names, cols, &opts))?
-        .map_err(|e| config_error(py, None, &e.to_string(), format!("log: {e}")))?;
+    let columns = columns.iter().map(f64s).collect();
+    let log = measured_log_columns(py, &names, columns, &airloop_analysis::LogCsvOptions::default())?;
     no_panic(|| analyze_log(py, log, valve_power_w, pump_power_w, window_s))?
 }
 
