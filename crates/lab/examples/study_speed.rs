@@ -43,18 +43,7 @@ fn main() {
         space.add(spec).expect("a valid parameter");
     }
     let design = SaltelliDesign::new(3, samples, 1).expect("a valid design");
-    let points: Vec<Vec<f64>> = design
-        .unit
-        .iter()
-        .map(|u| {
-            space
-                .params
-                .iter()
-                .zip(u)
-                .map(|(p, &u)| sobol::value_at(p, u).expect("uniform"))
-                .collect()
-        })
-        .collect();
+    let points = sobol::points_at(&space.params, &design.unit).expect("uniform priors have a value everywhere");
     // As `airloop sensitivity` runs them: only the indicators it reads.
     let runs = Runs {
         mechanisms: vec![Mechanism::Dido, Mechanism::Iear],

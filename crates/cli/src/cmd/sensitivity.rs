@@ -117,21 +117,6 @@ fn study_of(system: &System, run: StudyRunArgs) -> Study<'_> {
     }
 }
 
-/// The points of a design: each of its unit-cube points mapped through the parameters' priors
-/// ([`sobol::value_at`]).
-fn design_points(space: &Space, unit: &[Vec<f64>]) -> std::result::Result<Vec<Vec<f64>>, String> {
-    unit.iter()
-        .map(|u| {
-            space
-                .params
-                .iter()
-                .zip(u)
-                .map(|(p, &u)| sobol::value_at(p, u).ok_or_else(|| format!("{}: no value at unit {u}", p.name)))
-                .collect()
-        })
-        .collect()
-}
-
 /// A point's values of the outputs, or why it counts as failed.
 fn point_values(o: &PointOutcome) -> std::result::Result<[f64; 6], String> {
     let rows = o.as_ref().map_err(Clone::clone)?;
@@ -230,7 +215,7 @@ pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {
         Design::Sobol(des) => &des.unit,
         Design::Morris(des) => &des.unit,
     };
-    let points = design_points(&space, unit)?;
+    let points = sobol::points_at(&space.params, unit)?;
     let ran = study_of(&system, args.run).run_space(&space, &points)?;
     let values: Vec<_> = ran.outcomes.iter().map(point_values).collect();
     let report = Report {
@@ -763,7 +748,7 @@ mod tests {
         space.add("p_high=60kPa..90kPa").unwrap();
         space.add("tank.volume=0.5L..2L").unwrap();
         let des = SaltelliDesign::new(2, 4, 1).unwrap();
-        let points = design_points(&space, &des.unit).unwrap();
+        let points = sobol::points_at(&space.params, &des.unit).unwrap();
         let ran = study_of(
             &system,
             StudyRunArgs {

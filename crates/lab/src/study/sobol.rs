@@ -111,6 +111,20 @@ pub fn value_at(param: &Param, u: f64) -> Option<f64> {
     }
 }
 
+/// The points of a design: each of its unit-cube points mapped through the parameters' priors
+/// ([`value_at`]); an error names the parameter and the coordinate without a value.
+pub fn points_at(params: &[Param], unit: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, String> {
+    unit.iter()
+        .map(|u| {
+            params
+                .iter()
+                .zip(u)
+                .map(|(p, &u)| value_at(p, u).ok_or_else(|| format!("{}: no value at unit {u}", p.name)))
+                .collect()
+        })
+        .collect()
+}
+
 /// Resolution of `sobol_burley`'s f32 coordinates.
 const GRID: f64 = (1u64 << 24) as f64;
 
@@ -373,5 +387,17 @@ mod tests {
         assert!((value_at(&p, 0.975).unwrap() - (2.0 + 0.5 * 1.959964)).abs() < 1e-5);
         assert!(value_at(&p, 0.0).unwrap().is_finite());
         assert!(value_at(&p, 1.0).is_none());
+        // A design's points, coordinate by coordinate; a coordinate without a value is an
+        // error naming its parameter.
+        let q = Param {
+            name: "y".into(),
+            prior: Prior::Normal { mean: -1.0, sd: 2.0 },
+            ..p.clone()
+        };
+        let pts = points_at(&[p.clone(), q.clone()], &[vec![0.5, 0.5], vec![0.975, 0.5]]).unwrap();
+        assert!((pts[0][0] - 2.0).abs() < 1e-6 && (pts[0][1] + 1.0).abs() < 1e-6);
+        assert_eq!(pts[1][0], value_at(&p, 0.975).unwrap());
+        let e = points_at(&[p, q], &[vec![0.5, 1.0]]).unwrap_err();
+        assert!(e.starts_with("y: no value at unit 1"), "{e}");
     }
 }
