@@ -549,9 +549,10 @@ fn morris_report(r: &Report, des: &MorrisDesign, samples: usize, json: bool) -> 
     }
     let d = r.names.len();
     println!(
-        "Morris screening of {}: {samples} trajectories × ({d} + 1) = {}; {} levels, seed {}; effects in output units per parameter range",
+        "Morris screening of {}: {samples} trajectories × ({d} + 1) = {} ({:.0} runs/s); {} levels, seed {}; effects in output units per parameter range",
         r.system,
         r.runs_text(),
+        r.runs() as f64 / r.seconds,
         args.levels,
         args.seed
     );
