@@ -182,3 +182,32 @@ fn a_calibration_propagates_to_both_mechanisms_and_iear_is_faster_on_the_same_dr
     assert!(f_cmp["paired_difference"]["ci_lo"].as_f64().unwrap() > 0.0, "{f_cmp}");
     assert_eq!(f_cmp["welch"]["repeats"], 7);
 }
+
+/// Draws that fail the same way are told in one line with their count and a draw they failed
+/// at, not one line per draw: 25 s runs at 62 kPa do not settle within the 20 s window.
+#[test]
+fn unsteady_draws_are_grouped_by_kind() {
+    let o = airloop(&[
+        "uncertainty",
+        "double_bellows",
+        "--vary",
+        "p_high=normal(62kPa,2kPa)",
+        "--samples",
+        "12",
+        "--duration",
+        "25s",
+    ]);
+    let err = stderr(&o);
+    assert!(err.contains("12 of 12 draws had a failed or unsteady run"), "{err}");
+    for m in ["dido", "iear"] {
+        let lines: Vec<&str> = err
+            .lines()
+            .filter(|l| l.contains(&format!("× {m}: not steady")))
+            .collect();
+        assert_eq!(lines.len(), 1, "{err}");
+        assert!(
+            lines[0].trim_start().starts_with("12 × ") && lines[0].contains("(e.g. draw 0: p_high = "),
+            "{err}"
+        );
+    }
+}

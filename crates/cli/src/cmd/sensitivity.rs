@@ -130,41 +130,14 @@ fn point_values(o: &PointOutcome) -> std::result::Result<[f64; 6], String> {
     Ok(v)
 }
 
-/// The kind of a failure: its message with every number replaced by `#`, so that failures
-/// that differ only in their values group together.
-fn failure_kind(reason: &str) -> String {
-    let mut out = String::with_capacity(reason.len());
-    let mut in_number = false;
-    for c in reason.chars() {
-        let numeric = c.is_ascii_digit() || (in_number && (c == '.' || c == 'e' || c == '-'));
-        if numeric {
-            if !in_number {
-                out.push('#');
-            }
-        } else {
-            out.push(c);
-        }
-        in_number = numeric;
-    }
-    out
-}
-
-/// Failed points grouped by kind ([`failure_kind`], most frequent first): the first point's
-/// message, the count and that point's index.
+/// Failed points grouped by kind ([`study::group_failures`]).
 fn failures(values: &[std::result::Result<[f64; 6], String>]) -> Vec<(String, usize, usize)> {
-    let mut groups: Vec<(String, String, usize, usize)> = Vec::new();
-    for (i, v) in values.iter().enumerate() {
-        if let Err(reason) = v {
-            let kind = failure_kind(reason);
-            match groups.iter_mut().find(|g| g.0 == kind) {
-                Some(g) => g.2 += 1,
-                None => groups.push((kind, reason.clone(), 1, i)),
-            }
-        }
-    }
-    let mut groups: Vec<(String, usize, usize)> = groups.into_iter().map(|g| (g.1, g.2, g.3)).collect();
-    groups.sort_by_key(|g| std::cmp::Reverse(g.1));
-    groups
+    study::group_failures(
+        values
+            .iter()
+            .enumerate()
+            .filter_map(|(i, v)| v.as_ref().err().map(|e| (i, e.as_str()))),
+    )
 }
 
 pub fn run(args: &SensitivityArgs, json: bool) -> Result<()> {

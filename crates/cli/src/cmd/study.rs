@@ -178,3 +178,39 @@ pub(crate) fn point_json(space: &Space, x: &[f64]) -> serde_json::Value {
         .collect();
     serde_json::Value::Object(m)
 }
+
+/// The kind of a failure: its message with every number replaced by `#`, so that failures
+/// that differ only in their values group together.
+fn failure_kind(reason: &str) -> String {
+    let mut out = String::with_capacity(reason.len());
+    let mut in_number = false;
+    for c in reason.chars() {
+        let numeric = c.is_ascii_digit() || (in_number && (c == '.' || c == 'e' || c == '-'));
+        if numeric {
+            if !in_number {
+                out.push('#');
+            }
+        } else {
+            out.push(c);
+        }
+        in_number = numeric;
+    }
+    out
+}
+
+/// Failures `(index, message)` grouped by kind ([`failure_kind`]), most frequent first (ties
+/// in order of appearance): the first one's message, the count and its index. A study of
+/// thousands of runs that fail the same way says so in one line.
+pub fn group_failures<'a>(failed: impl IntoIterator<Item = (usize, &'a str)>) -> Vec<(String, usize, usize)> {
+    let mut groups: Vec<(String, String, usize, usize)> = Vec::new();
+    for (i, reason) in failed {
+        let kind = failure_kind(reason);
+        match groups.iter_mut().find(|g| g.0 == kind) {
+            Some(g) => g.2 += 1,
+            None => groups.push((kind, reason.to_string(), 1, i)),
+        }
+    }
+    let mut groups: Vec<(String, usize, usize)> = groups.into_iter().map(|g| (g.1, g.2, g.3)).collect();
+    groups.sort_by_key(|g| std::cmp::Reverse(g.1));
+    groups
+}

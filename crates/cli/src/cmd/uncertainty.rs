@@ -317,11 +317,11 @@ pub fn run(args: &UncertaintyArgs, json: bool) -> Result<()> {
             eprintln!(
                 "warning: {draws_failed} of {n} draws had a failed or unsteady run, left out of its mechanism's numbers and of the pairs:"
             );
-            for (j, e) in failed.iter().take(10) {
-                eprintln!("  draw {j} ({}): {e}", draw_text(&names, &draws[*j], &space, nc));
-            }
-            if failed.len() > 10 {
-                eprintln!("  … and {} more", failed.len() - 10);
+            for (reason, count, j) in study::group_failures(failed.iter().map(|(j, e)| (*j, e.as_str()))) {
+                eprintln!(
+                    "  {count} × {reason} (e.g. draw {j}: {})",
+                    draw_text(&names, &draws[j], &space, nc)
+                );
             }
         }
     };
