@@ -159,12 +159,15 @@ fn quiet_broken_pipe() {
 /// few hundred kB each: glibc gives such blocks back to the kernel when they are freed (mmap,
 /// and trimming the heap), so the next run faults fresh pages in, and with two worker threads
 /// every unmap also interrupts the other core to flush its TLB. On a 204-run sweep on 2
-/// threads that kernel work was 0.22–0.47 s of about 2 s of CPU; with these thresholds 0.03–0.07
-/// s, and the wall time 10–20 % less (docs/decisions/integrator.md). 32 MiB is glibc's largest
-/// mmap threshold; what is kept is bounded by the largest run's working set per thread.
+/// threads that kernel work was 0.22–0.47 s of about 2 s of CPU; with these thresholds
+/// 0.03–0.08 s, and the wall time 11–23 % less (docs/decisions/integrator.md). 32 MiB is
+/// glibc's largest mmap threshold on 64-bit targets; what is kept is bounded by the largest
+/// run's working set per thread.
 #[cfg(all(target_os = "linux", target_env = "gnu"))]
 fn keep_freed_memory() {
-    // SAFETY: mallopt only sets allocator parameters; called before any thread starts.
+    // SAFETY: mallopt only sets allocator parameters; called before any thread starts. A
+    // value glibc refuses (a 32-bit target's smaller limit) leaves its default: the same
+    // results, only the kernel work above.
     unsafe {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
         libc::mallopt(libc::M_TRIM_THRESHOLD, 64 << 20);

@@ -634,7 +634,10 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             if columns == TraceColumns::Flows {
                 // After the lean columns, whose first failing sample is not recorded: the
                 // samples kept are those a full record keeps.
-                return recorded.and_then(|()| record_flows(tr, net, plant, &mut rbuf[..n], from));
+                // Up to the lean record's failing sample, if any, whose error comes second: a
+                // full record meets the samples in order, and its volume error first.
+                let derived = record_flows(tr, net, plant, &mut rbuf[..n], from);
+                return derived.and(recorded);
             }
             return recorded;
         }

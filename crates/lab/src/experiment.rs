@@ -250,17 +250,20 @@ pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
 /// The row of [`run`], every field to the bit, for a caller that keeps nothing else (a
 /// sweep, a study): without a full trace the run records only the columns the row reads
 /// (the indicators', the volumes and the passage flows, not θ and Γ), and only the end the
-/// window needs once the cycles show it.
+/// window needs once the cycles show it. One difference by design: the samples before that
+/// end are not evaluated, so a volume model that fails only at such a sample (its geometric
+/// limit at an interpolated pressure no integration stage reached) fails `run`, not this.
 pub fn run_row(system: &System, exp: &Experiment) -> Result<ResultRow, LabError> {
     let recording = if exp.full_trace {
         Recording::of(exp)
     } else {
         Recording {
             late: true,
-            columns: if exp.core_only {
-                TraceColumns::Indicators
-            } else {
-                TraceColumns::Flows
+            columns: match (exp.core_only, exp.options.trace_columns) {
+                (true, _) => TraceColumns::Indicators,
+                (false, TraceColumns::All) => TraceColumns::Flows,
+                // A caller that chose the columns gets the row they give, as from `run`.
+                (false, chosen) => chosen,
             },
         }
     };
@@ -269,9 +272,9 @@ pub fn run_row(system: &System, exp: &Experiment) -> Result<ResultRow, LabError>
 
 /// [`run`], with the record of a run without a full trace begun as late as the cycles allow
 /// (as a core-only run's is) whatever its columns: the same row, every field to the bit (the
-/// window reads the same samples), from a shorter record. For a caller that wants the whole
-/// row at less cost and not the record itself (the playground; `run` keeps a sweep's full
-/// rows on the record of `record_span_s`).
+/// window reads the same samples), from a shorter record. For a caller that wants the row
+/// and the end of the record (the playground's plot); a caller that wants only the row
+/// takes [`run_row`].
 pub fn run_late_record(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
     run_recording(
         system,
@@ -344,8 +347,8 @@ fn run_recording(system: &System, exp: &Experiment, recording: Recording) -> Res
     if exp.full_trace || !late {
         return run_with(system, exp, opts);
     }
-    // A study's run records less: it begins once the cycles show how much of the end the
-    // window needs (a sweep's full rows keep the record of `record_span_s`): the
+    // A row-only or core-only run records less: it begins once the cycles show how much of
+    // the end the window needs (`run`'s full rows keep the record of `record_span_s`): the
     // window of `window_s` or of the last four cycles + 2 % (`widened_window_s`) starts up to
     // a cycle before that length from its end, which is up to a cycle before the run's end
     // (+ half a cycle and 1 s for cycles that lengthen). Where the record turns out short,
