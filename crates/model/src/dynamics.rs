@@ -335,15 +335,23 @@ fn passage_flow(pas: &PreparedPassage, gamma: f64, pe: &[f64], p_atm: f64) -> Op
     Some((sign * gamma * f.q_kg_s, f.out_of_domain))
 }
 
+/// The node pressures `p` and the atmosphere's (slot `n`) in `p_ext`, as [`passage_flow`]
+/// reads them.
+#[inline(always)]
+fn extended_pressures<'a>(p_ext: &'a mut [f64], p: &[f64], n: usize, p_atm: f64) -> &'a mut [f64] {
+    let pe = &mut p_ext[..n + 1];
+    pe[..n].copy_from_slice(&p[..n]);
+    pe[n] = p_atm;
+    pe
+}
+
 /// Mass flows of every passage and pump (S9, S39: `Q = Γ·Ψ`), node balances into `ws`.
 #[inline]
 pub fn flows(net: &Network, p: &[f64], drive: &Drive, ws: &mut Workspace) {
     let prep = &ws.prep;
     let n = prep.n;
     let p_atm = prep.p_atm;
-    let pe = &mut ws.p_ext[..n + 1];
-    pe[..n].copy_from_slice(&p[..n]);
-    pe[n] = p_atm;
+    let pe = extended_pressures(&mut ws.p_ext, p, n, p_atm);
     let inflow = &mut ws.inflow_ext[..n + 1];
     inflow.fill(0.0);
     ws.from_atmosphere.fill(0.0);
@@ -387,11 +395,8 @@ pub fn flows(net: &Network, p: &[f64], drive: &Drive, ws: &mut Workspace) {
 /// flows at its samples reads, at a fraction of the cost.
 pub fn passage_flows(p: &[f64], drive: &Drive, ws: &mut Workspace) {
     let prep = &ws.prep;
-    let n = prep.n;
+    let pe = extended_pressures(&mut ws.p_ext, p, prep.n, prep.p_atm);
     let p_atm = prep.p_atm;
-    let pe = &mut ws.p_ext[..n + 1];
-    pe[..n].copy_from_slice(&p[..n]);
-    pe[n] = p_atm;
     for (q, pas) in ws.passage_flow.iter_mut().zip(&prep.passages) {
         let gamma = pas.valve.map_or(1.0, |v| drive.gamma[v]);
         *q = passage_flow(pas, gamma, pe, p_atm).map_or(0.0, |(flow, _)| flow);
