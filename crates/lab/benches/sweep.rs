@@ -3,6 +3,11 @@
 //! 60 s) in under 0.5 s wall time on 2 cores, indicators included, with its 1-thread time for
 //! the scaling.
 //!
+//! `ceiling/engine_14_runs_{1,2}_threads` is the machine's own limit for that scaling: 14
+//! engine runs of the reference case (no record, no allocation in the loop, equal lengths, so
+//! 7 a thread) on 1 and 2 threads. Two threads of pure compute cannot scale better than that
+//! ratio, so the sweep's 1 → 2 thread ratio is read against it, not against 2.
+//!
 //! `per_run_60s/engine` is exactly `airloop-engine`'s `double_bellows_60s/iear_sampled_1khz`
 //! (the docs/model.md §14 network, IEAR at 75/10/10 kPa, 1 kHz sampled control, no trace);
 //! `per_run_60s/study` is the same case as a sweep runs it: `lab::run_row` (controller
@@ -72,6 +77,25 @@ fn sweep_bench(c: &mut Criterion) {
                 let rows = pool.install(|| sweep(&sys, &grid, &base, &|| {}));
                 assert_eq!(rows.len(), 14);
                 rows
+            })
+        });
+    }
+    g.finish();
+    let net = double_bellows_s14();
+    let opts = Options::default();
+    let mut g = c.benchmark_group("ceiling");
+    g.sample_size(10);
+    for threads in [1, 2] {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("thread pool");
+        g.bench_function(format!("engine_14_runs_{threads}_threads"), |b| {
+            b.iter(|| {
+                use rayon::prelude::*;
+                let cycles: u64 = pool.install(|| (0..14).into_par_iter().map(|_| engine_run(&net, &opts)).sum());
+                assert_eq!(cycles % 14, 0);
+                cycles
             })
         });
     }
