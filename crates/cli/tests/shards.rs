@@ -223,3 +223,67 @@ fn more_tasks_than_runs_leave_empty_slices_that_merge_to_the_whole_table() {
         std::fs::read_to_string(d.join("whole.csv")).unwrap()
     );
 }
+
+/// `--row core` (issue 13): the same table as a full sweep, field for field, except that the
+/// exergy and Figure S1 columns are NaN (not computed, never a stand-in number); its shards
+/// are of another sweep than a full one's, so merge does not mix the two.
+#[test]
+fn a_core_sweep_is_the_full_table_less_its_extension_columns_and_merges_only_with_its_own() {
+    let d = scratch("shards", "core");
+    ok(sweep(&d, &["--no-plots", "--out", "full.csv"], &[]));
+    let text = ok(sweep(&d, &["--no-plots", "--row", "core", "--out", "core.csv"], &[]));
+    assert!(stdout(&text).contains("core rows"), "{}", stdout(&text));
+    let read = |name: &str| {
+        let mut r = csv::Reader::from_path(d.join(name)).unwrap();
+        let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+        let rows: Vec<Vec<String>> = r
+            .records()
+            .map(|x| x.unwrap().iter().map(String::from).collect())
+            .collect();
+        (header, rows)
+    };
+    let (header, full) = read("full.csv");
+    let (core_header, core) = read("core.csv");
+    assert_eq!(header, core_header);
+    assert_eq!((full.len(), core.len()), (8, 8));
+    let extension = |k: &str| k.starts_with("exergy_") || k == "actuator_volume_ml" || k == "speed_indicator_ml_per_s";
+    assert_eq!(header.iter().filter(|k| extension(k)).count(), 7);
+    for (a, b) in full.iter().zip(&core) {
+        for (k, (x, y)) in header.iter().zip(a.iter().zip(b)) {
+            if extension(k) {
+                assert_eq!(y, "NaN", "{k}");
+                assert_ne!(x, "NaN", "{k}: the full row has it");
+            } else {
+                assert_eq!(x, y, "{k}: a core row's field is the full row's to the digit");
+            }
+        }
+    }
+    for i in 1..=2 {
+        ok(sweep(
+            &d,
+            &[
+                "--row",
+                "core",
+                "--shard",
+                &format!("{i}/2"),
+                "--out",
+                &format!("c{i}.parquet"),
+            ],
+            &[],
+        ));
+    }
+    ok(sweep(&d, &["--shard", "2/2", "--out", "f2.parquet"], &[]));
+    refused(
+        &airloop_env(&d, &["merge", "c1.parquet", "f2.parquet", "-o", "m.csv"], &[]),
+        &["f2.parquet", "another sweep"],
+    );
+    ok(airloop_env(
+        &d,
+        &["merge", "c1.parquet", "c2.parquet", "-o", "m.csv"],
+        &[],
+    ));
+    assert_eq!(
+        std::fs::read_to_string(d.join("m.csv")).unwrap(),
+        std::fs::read_to_string(d.join("core.csv")).unwrap()
+    );
+}

@@ -13,7 +13,8 @@
 //! `per_run_60s/study` is the same case as a sweep runs it: `lab::run_row` (controller
 //! set-up, recording of the indicator window, indicators, exergy account, Figure S1);
 //! `per_run_60s/study_core` the same with `Experiment::core_only` (the indicators a design
-//! study reads).
+//! study reads; a run of `airloop sweep --row core`). The sweeps ending in `_core` are the
+//! same grid with core rows.
 //!
 //! For instruction counts (repeatable on a loaded machine, unlike wall times) the bench
 //! binary runs one case without criterion when `AIRLOOP_BENCH_PROFILE` is `engine`, `study`
@@ -66,19 +67,25 @@ fn sweep_bench(c: &mut Criterion) {
     let base = Experiment::from_system(&sys, Mechanism::Dido);
     let mut g = c.benchmark_group("sweep");
     g.sample_size(10);
-    for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("thread pool");
-        let name = format!("double_bellows_7x2_60s_{threads}_threads");
-        g.bench_function(name, |b| {
-            b.iter(|| {
-                let rows = pool.install(|| sweep(&sys, &grid, &base, &|| {}));
-                assert_eq!(rows.len(), 14);
-                rows
-            })
-        });
+    let core = Experiment {
+        core_only: true,
+        ..base.clone()
+    };
+    for (row, base) in [("", &base), ("_core", &core)] {
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .expect("thread pool");
+            let name = format!("double_bellows_7x2_60s_{threads}_threads{row}");
+            g.bench_function(name, |b| {
+                b.iter(|| {
+                    let rows = pool.install(|| sweep(&sys, &grid, base, &|| {}));
+                    assert_eq!(rows.len(), 14);
+                    rows
+                })
+            });
+        }
     }
     g.finish();
     let net = double_bellows_s14();

@@ -7,6 +7,49 @@ use airloop_control::{Mechanism, PumpHysteresis, StallConfig, Thresholds};
 use airloop_engine::{Options, Outcome, RecordTail, SimError, StallReport, Trace, TraceColumns, simulate};
 use serde::Serialize;
 
+/// What a result row holds, as a sweep is asked for it (`airloop sweep --row`, Python
+/// `System.sweep(row=...)`): every field, or the core a design study reads
+/// ([`Experiment::core_only`]). The choice is the cost of a run: the full row evaluates the flow
+/// laws, the volume model and the exergy rates at every sample of the window, about 2.1× the
+/// engine's own cost on the §14 case; the core row about 1.2× (docs/decisions/integrator.md).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum RowContent {
+    /// Every field: the paper's indicators, strokes and walk, the exergy account and Figure S1.
+    #[default]
+    Full,
+    /// The paper's indicators (f, p_tank, N, P, e), strokes and walk; the exergy and Figure S1
+    /// fields are NaN.
+    Core,
+}
+
+impl RowContent {
+    pub const ALL: [RowContent; 2] = [RowContent::Full, RowContent::Core];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            RowContent::Full => "full",
+            RowContent::Core => "core",
+        }
+    }
+
+    /// Whether an experiment with this content is [`Experiment::core_only`].
+    pub fn core_only(self) -> bool {
+        self == RowContent::Core
+    }
+}
+
+impl std::str::FromStr for RowContent {
+    type Err = String;
+
+    /// `full` or `core` (any case, spaces around ignored); the error names the value and both.
+    fn from_str(s: &str) -> Result<Self, String> {
+        RowContent::ALL
+            .into_iter()
+            .find(|r| s.trim().eq_ignore_ascii_case(r.as_str()))
+            .ok_or_else(|| format!("row '{s}': expected full (every field) or core (no exergy or Figure S1 fields)"))
+    }
+}
+
 /// One run: a mechanism at a working point, for a duration.
 #[derive(Clone, Debug)]
 pub struct Experiment {
@@ -150,6 +193,43 @@ pub struct ResultRow {
 }
 
 impl ResultRow {
+    /// The row's field names in the order of its serde form: the `--json` keys and the CSV
+    /// header, for the ways in that build their own tables (Python's `ROW_FIELDS`). A test
+    /// holds it equal to the serialized row.
+    pub const FIELDS: [&'static str; 31] = [
+        "mechanism",
+        "p_high_kpa",
+        "p_low_kpa",
+        "dp_kpa",
+        "steady",
+        "frequency_hz",
+        "tank_pressure_kpa",
+        "valves_on_avg",
+        "valve_power_w",
+        "pump_power_w",
+        "power_w",
+        "energy_mwh_per_cycle",
+        "exergy_supplied_mwh_per_cycle",
+        "exergy_recirculated_mwh_per_cycle",
+        "exergy_recirculation_delivered_mwh_per_cycle",
+        "exergy_link_loss_mwh_per_cycle",
+        "exergy_exhaust_lost_mwh_per_cycle",
+        "groups",
+        "stroke_frequency_hz",
+        "energy_mwh_per_stroke",
+        "step_frequency_hz",
+        "energy_mwh_per_step",
+        "stride_mm",
+        "walk_distance_mm",
+        "walk_speed_mm_per_s",
+        "walk_time_s",
+        "actuator_volume_ml",
+        "speed_indicator_ml_per_s",
+        "window_s",
+        "cycles",
+        "note",
+    ];
+
     /// The row of `exp` before anything is measured: the working point, every indicator NaN
     /// (or absent), no cycles, no note. Callers that report a failed run fill in `note`.
     pub fn unfilled(exp: &Experiment) -> ResultRow {
@@ -878,6 +958,40 @@ mod tests {
             assert!(a.exergy_supplied_mwh_per_cycle > 0.0 && a.actuator_volume_ml > 0.0);
             assert!(b.exergy_supplied_mwh_per_cycle.is_nan() && b.actuator_volume_ml.is_nan());
             assert!(b.speed_indicator_ml_per_s.is_nan());
+        }
+    }
+
+    #[test]
+    fn row_contents_parse_by_name_and_a_wrong_one_names_both() {
+        for r in RowContent::ALL {
+            assert_eq!(format!(" {} ", r.as_str().to_uppercase()).parse(), Ok(r));
+        }
+        assert!(RowContent::Core.core_only() && !RowContent::Full.core_only());
+        assert_eq!(
+            RowContent::default(),
+            RowContent::Full,
+            "a row holds every field unless asked"
+        );
+        let e = "lean".parse::<RowContent>().unwrap_err();
+        assert!(e.contains("'lean'") && e.contains("full") && e.contains("core"), "{e}");
+    }
+
+    #[test]
+    fn the_field_list_is_the_serialized_rows_keys_in_order() {
+        let row = ResultRow::default();
+        let mut w = Vec::new();
+        serde_json::to_writer(&mut w, &row).unwrap();
+        let text = String::from_utf8(w).unwrap();
+        let v: serde_json::Map<String, serde_json::Value> = serde_json::from_str(&text).unwrap();
+        assert_eq!(v.len(), ResultRow::FIELDS.len());
+        // Keys in the text's order (a Map may sort them): each field is found after the last.
+        let mut at = 0;
+        for f in ResultRow::FIELDS {
+            let key = format!("\"{f}\":");
+            let k = text[at..]
+                .find(&key)
+                .unwrap_or_else(|| panic!("{f} not after byte {at} of {text}"));
+            at += k + key.len();
         }
     }
 }

@@ -20,7 +20,7 @@ pub mod study;
 mod sweep;
 
 pub use experiment::{
-    Experiment, LabError, ResultRow, RunResult, mechanisms_of, record_from_trace, reference_system, run,
+    Experiment, LabError, ResultRow, RowContent, RunResult, mechanisms_of, record_from_trace, reference_system, run,
     run_late_record, run_row,
 };
 pub use sweep::{DEFAULT_MAX_SWEEP_RUNS, SweepGrid, compare, range_points, sweep};

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use airloop_control::Mechanism;
-use airloop_lab::{ResultRow, SweepGrid};
+use airloop_lab::{ResultRow, RowContent, SweepGrid};
 use clap::Args;
 
 use super::{
@@ -20,6 +20,7 @@ Examples:
   airloop sweep double_bellows --p-high 50kPa..100kPa:10kPa --dp 5kPa,10kPa,15kPa --mechanism dido,iear
   airloop sweep double_bellows --p-high 0.5bar..1bar:0.25bar --jobs 2 --out runs/sweep.csv --format png
   airloop --json sweep double_bellows --p-high 60kPa,80kPa --duration 30s
+  airloop sweep quadruped --p-high 40kPa..90kPa:1kPa --row core --out runs/fast.csv
 
 Ranges are LO..HI:STEP (HI included), lists are comma-separated; every value needs a unit.
 Δp varies only for IEAR and IEAR+EEAR. Plots of f and e against p_high are written beside the
@@ -44,6 +45,10 @@ pub struct SweepArgs {
     /// Worker threads [default: the number of cores]
     #[arg(long, short = 'j', value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     pub jobs: Option<u16>,
+    /// What each row holds: `full`, every field; `core`, the paper's indicators, strokes and walk
+    /// at about 60 % of the cost per run (the exergy and Figure S1 columns are then NaN)
+    #[arg(long, value_name = "full|core", default_value = "full", value_parser = parse_row)]
+    pub row: RowContent,
     /// Results file, by its extension: .csv, or .parquet (with the grid's identity, for `airloop merge`)
     #[arg(long, value_name = "FILE.csv|FILE.parquet", default_value = "airloop-out/sweep.csv")]
     pub out: PathBuf,
@@ -60,6 +65,10 @@ pub struct SweepArgs {
     /// [default: SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT when both are set]
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
+}
+
+fn parse_row(s: &str) -> std::result::Result<RowContent, String> {
+    s.parse()
 }
 
 /// The slice of the grid one process runs: `index` of `count`, 1-based.
@@ -136,7 +145,8 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<()> {
     let mechanisms = checked_mechanisms(&system, &args.mechanism)?;
     // A sweep varies the templates' working point: a file's own phase list has none to vary.
     let first = mechanisms.first().copied().unwrap_or(Mechanism::Dido);
-    let base = experiment_of(&system, Program::Template(first), None, None, &args.settings)?;
+    let mut base = experiment_of(&system, Program::Template(first), None, None, &args.settings)?;
+    base.core_only = args.row.core_only();
     let grid = SweepGrid {
         mechanisms,
         p_high_pa: args.p_high.as_ref().map_or_else(
@@ -234,11 +244,16 @@ pub fn run(args: &SweepArgs, json: bool) -> Result<()> {
     }
     let unsteady = rows.iter().filter(|r| !r.steady).count();
     println!(
-        "{} runs on {} ({} threads), {} s each{}",
+        "{} runs on {} ({} threads), {} s each{}{}",
         rows.len(),
         system.name,
         pool.current_num_threads(),
         units::eng(base.options.duration_s),
+        if base.core_only {
+            ", core rows (no exergy or Figure S1 columns: --row full adds them)"
+        } else {
+            ""
+        },
         if unsteady > 0 {
             format!("; {unsteady} not steady (left out of the plots, see the note column)")
         } else {
