@@ -467,7 +467,8 @@ impl PySystem {
 
     /// A grid of runs in parallel (rayon); rows as JSON text in the grid's order. A run that
     /// fails is a row with its error in `note` and NaN indicators.
-    #[pyo3(signature = (p_high=None, dp=None, mechanisms=None, p_low=None, duration=None, events=false, jobs=None, max_runs=10_000))]
+    /// `row`: `full` or `core` (`airloop_lab::RowContent`), as `airloop sweep --row`.
+    #[pyo3(signature = (p_high=None, dp=None, mechanisms=None, p_low=None, duration=None, events=false, jobs=None, max_runs=10_000, row="full"))]
     #[allow(clippy::too_many_arguments)]
     fn sweep(
         &self,
@@ -480,9 +481,14 @@ impl PySystem {
         events: bool,
         jobs: Option<usize>,
         max_runs: usize,
+        row: &str,
     ) -> PyResult<String> {
+        let content: airloop_lab::RowContent = row.parse().map_err(|e: String| field_error(py, "row", &e))?;
         let wp = WorkingPoint::read(py, &self.sys, None, p_low, None, duration, events)?;
         let mut exps = self.sweep_experiments(py, p_high, dp, mechanisms, &wp, max_runs)?;
+        for e in &mut exps {
+            e.core_only = content.core_only();
+        }
         // On Ctrl-C the runs not yet started are skipped and those under way stop at their
         // next step (the engine's cancel flag), so the KeyboardInterrupt comes at once.
         let cancel = Arc::new(AtomicBool::new(false));
@@ -1151,6 +1157,12 @@ fn analyze_columns(
 }
 
 /// The names of the embedded systems, the default first.
+/// The result row's fields in the contract's order (`airloop_lab::ResultRow::FIELDS`).
+#[pyfunction]
+fn row_fields() -> Vec<&'static str> {
+    airloop_lab::ResultRow::FIELDS.to_vec()
+}
+
 #[pyfunction]
 fn embedded() -> Vec<&'static str> {
     airloop_config::embedded().iter().map(|(n, _)| *n).collect()
@@ -1164,6 +1176,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyRun>()?;
     m.add_class::<PyCosim>()?;
     m.add_function(wrap_pyfunction!(embedded, m)?)?;
+    m.add_function(wrap_pyfunction!(row_fields, m)?)?;
     m.add_function(wrap_pyfunction!(gauge_pa, m)?)?;
     m.add_function(wrap_pyfunction!(analyze_path, m)?)?;
     m.add_function(wrap_pyfunction!(analyze_columns, m)?)?;

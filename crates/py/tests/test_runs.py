@@ -19,6 +19,8 @@ def test_a_python_run_equals_the_cli_json_to_the_bit(bellows, airloop_bin, mecha
         text=True,
     ).stdout
     cli = json.loads(out)["results"][0]
+    # The Python tables' columns are the contract's fields, all of them, in its order.
+    assert list(cli) == list(airloop.ROW_FIELDS)
     r = bellows.run(mechanism)
     assert r.json_row() == cli
     # Exact f and e: the same engine on the same system, no tolerance needed.
@@ -66,6 +68,34 @@ def test_a_parallel_sweep_equals_the_runs_one_by_one(bellows):
             else:
                 assert got == want[k], k
     assert t.to_pandas().shape == (6, len(airloop.ROW_FIELDS))
+
+
+EXTENSION_FIELDS = {
+    "exergy_supplied_mwh_per_cycle",
+    "exergy_recirculated_mwh_per_cycle",
+    "exergy_recirculation_delivered_mwh_per_cycle",
+    "exergy_link_loss_mwh_per_cycle",
+    "exergy_exhaust_lost_mwh_per_cycle",
+    "actuator_volume_ml",
+    "speed_indicator_ml_per_s",
+}
+
+
+def test_a_core_sweep_is_the_full_one_less_the_exergy_and_figure_s1_fields(bellows):
+    grid = dict(p_high=["60 kPa", "75 kPa"], dp=["5 kPa", "10 kPa"], duration="30 s")
+    full, core = bellows.sweep(**grid), bellows.sweep(row="core", **grid)
+    assert EXTENSION_FIELDS <= set(airloop.ROW_FIELDS)
+    for a, b in zip(full.rows(), core.rows()):
+        for k in airloop.ROW_FIELDS:
+            if k in EXTENSION_FIELDS:
+                assert np.isnan(b[k]) and not np.isnan(a[k]), k
+            elif isinstance(a[k], float) and np.isnan(a[k]):
+                assert np.isnan(b[k]), k
+            else:
+                assert a[k] == b[k], k
+    with pytest.raises(airloop.ConfigError) as e:
+        bellows.sweep(p_high=["60 kPa"], row="lean")
+    assert e.value.path == "row" and "'lean'" in str(e.value) and "core" in str(e.value)
 
 
 def test_a_sweep_too_large_is_refused_before_it_starts(bellows):

@@ -70,27 +70,8 @@ __version__ = _core.__version__
 
 Quantity = Union[str, float, int]
 
-#: The fields of a result row: the CLI's ``--json`` contract (lab's ``ResultRow``), in order.
-ROW_FIELDS = (
-    "mechanism",
-    "p_high_kpa",
-    "p_low_kpa",
-    "dp_kpa",
-    "steady",
-    "frequency_hz",
-    "tank_pressure_kpa",
-    "valves_on_avg",
-    "valve_power_w",
-    "pump_power_w",
-    "power_w",
-    "energy_mwh_per_cycle",
-    "exergy_supplied_mwh_per_cycle",
-    "exergy_recirculated_mwh_per_cycle",
-    "exergy_exhaust_lost_mwh_per_cycle",
-    "window_s",
-    "cycles",
-    "note",
-)
+#: The fields of a result row: the CLI's ``--json`` contract (lab's ``ResultRow::FIELDS``), in order.
+ROW_FIELDS = tuple(_core.row_fields())
 
 _STR_FIELDS = {"mechanism", "note"}
 _BOOL_FIELDS = {"steady"}
@@ -662,6 +643,7 @@ class System:
         events: bool = False,
         jobs: Optional[int] = None,
         max_runs: int = 10_000,
+        row: str = "full",
         client: Any = None,
     ) -> Table:
         """Every mechanism × p_high × Δp (Δp only for recirculating mechanisms), in parallel in
@@ -670,9 +652,11 @@ class System:
         Ctrl-C stops it (the runs under way finish first).
 
         ``p_high``, ``dp``: lists of quantities (``"75 kPa"`` or gauge Pa); ``max_runs``
-        bounds the grid before anything runs. ``client``: a ``dask.distributed.Client``: the
-        runs are spread over its workers (one task per run, the system pickled as its TOML);
-        the table equals the local one.
+        bounds the grid before anything runs. ``row``: ``"full"``, every field, or ``"core"``,
+        the paper's indicators, strokes and walk at about 60 % of the cost per run (the exergy
+        and Figure S1 fields are then NaN), as ``airloop sweep --row``. ``client``: a
+        ``dask.distributed.Client``: the runs are spread over its workers (one task per run,
+        the system pickled as its TOML); the table equals the local one.
 
         >>> t = airloop.load("double_bellows").sweep(p_high=["60 kPa", "80 kPa"], mechanisms=["dido"], duration="20 s")
         >>> t["p_high_kpa"].tolist(), t["mechanism"].tolist()
@@ -690,9 +674,10 @@ class System:
                 p_low=p_low,
                 duration=duration,
                 events=events,
+                row=row,
                 pure=False,
             )
-            return Table.from_rows([json.loads(r) for r in client.gather(futures)])
+            return Table.from_rows(client.gather(futures))
         rows = json.loads(
             self._s.sweep(
                 None if p_high is None else list(p_high),
@@ -703,6 +688,7 @@ class System:
                 events,
                 jobs,
                 max_runs,
+                row,
             )
         )
         return Table.from_rows(rows)
@@ -782,11 +768,12 @@ class Cosim:
         return (np.asarray(self._c.pressures()) - self.p_atm_pa) / 1e3
 
 
-def _run_point(system: "System", point, p_low=None, duration=None, events=False) -> str:
-    """One run of a sweep's grid, on a worker: the row as the contract's JSON text."""
+def _run_point(system: "System", point, p_low=None, duration=None, events=False, row="full") -> Dict[str, Any]:
+    """One run of a sweep's grid, on a worker: the row the local sweep gives for it (a sweep
+    of this one point, so a failed run is a row with its error in ``note`` there too)."""
     mechanism, p_high_pa, dp_pa = point
-    r = system._s.run(mechanism, p_high_pa, p_low, dp_pa, duration, events, False)
-    return r.row_json()
+    (r,) = json.loads(system._s.sweep([p_high_pa], [dp_pa], [mechanism], p_low, duration, events, None, 1, row))
+    return r
 
 
 # -- measured logs ---------------------------------------------------------------------------

@@ -21,6 +21,9 @@ class ConfigError(ValueError):
 class SimulationError(RuntimeError):
     """A simulation that could not be carried out (integrator failure, step budget)."""
 
+def row_fields() -> List[str]:
+    """The result row's fields in the contract's order (the CLI's --json keys)."""
+
 def embedded() -> List[str]:
     """The names of the embedded systems, the default first."""
 
@@ -101,8 +104,9 @@ class System:
         events: bool = False,
         jobs: Optional[int] = None,
         max_runs: int = 10000,
+        row: str = "full",
     ) -> str:
-        """The rows as JSON text (the CLI's contract), in the grid's order."""
+        """The rows as JSON text (the CLI's contract), in the grid's order; ``row``: full or core."""
     def grid(
         self,
         p_high: Optional[Sequence[Quantity]] = None,
