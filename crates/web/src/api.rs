@@ -1,4 +1,4 @@
-//! The playground's compute contract (`/work/wt/brief/WEB_API.md`, issue 12): JSON text in,
+//! The playground's compute contract (docs/web-api.md, issue 12): JSON text in,
 //! JSON text out. The WebAssembly exports (`wasm.rs`) and `airloop serve`'s JSON API call
 //! exactly these functions, so the page gets the same numbers from either engine.
 //!
@@ -10,7 +10,7 @@
 use airloop_config::{ConfigError, Program, System, edit};
 use airloop_control::{ControlError, Mechanism};
 use airloop_engine::{IntegratorKind, Limits, Options, Trace, TraceColumns};
-use airloop_lab::{Experiment, LabError, ResultRow, RunResult, SweepGrid};
+use airloop_lab::{Experiment, LabError, ResultRow, RowContent, RunResult, SweepGrid};
 use serde::Serialize;
 use serde::ser::{SerializeMap, Serializer};
 use serde_json::{Map, Value, json};
@@ -142,7 +142,7 @@ pub fn system_toml(name: &str) -> String {
 // ---------------------------------------------------------------------------------------------
 // Requests
 
-/// The fields of a simulate or sweep request (WEB_API.md); unknown fields are refused, so a
+/// The fields of a simulate or sweep request (docs/web-api.md); unknown fields are refused, so a
 /// misspelt one is not silently ignored.
 #[derive(Debug, Default, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -162,6 +162,9 @@ struct Request {
     /// Sweeps only: a list of pressures, or `{"from", "to", "step"}`.
     #[serde(default)]
     p_high: Option<Value>,
+    /// Sweeps only: `"full"` (every field, the default) or `"core"` (`airloop sweep --row`).
+    #[serde(default)]
+    row: Option<String>,
 }
 
 fn parse_request(req_json: &str) -> Result<Request, ApiError> {
@@ -638,6 +641,12 @@ fn simulate_runs(req_json: &str) -> Result<(Prepared, f64, Results), ApiError> {
             "p_high is the axis of a sweep (sweep_size, sweep_point); to simulate at another p_high, set \"controller.p_high\"",
         ));
     }
+    if req.row.is_some() {
+        return Err(ApiError::at(
+            "row",
+            "row chooses a sweep's rows (sweep_size, sweep_point); a simulation's runs always give every field",
+        ));
+    }
     let hz = trace_hz(&req)?;
     let p = prepare(&req, false)?;
     // The runs of `airloop compare` (lab::compare: the base with each mechanism in turn).
@@ -846,7 +855,11 @@ struct Sweep {
 fn prepare_sweep(req_json: &str) -> Result<Sweep, ApiError> {
     let req = parse_request(req_json)?;
     trace_hz(&req)?;
-    let p = prepare(&req, true)?;
+    let mut p = prepare(&req, true)?;
+    if let Some(row) = &req.row {
+        let content: RowContent = row.parse().map_err(|e: String| ApiError::at("row", e))?;
+        p.base.core_only = content.core_only();
+    }
     let label = label_of(&req).to_string();
     let grid = SweepGrid {
         mechanisms: p.mechanisms,

@@ -1,5 +1,5 @@
 //! The WebAssembly exports: each is the [`crate::api`] function of the same name, JSON text
-//! in and out (WEB_API.md), so the page's two engines share one implementation.
+//! in and out (docs/web-api.md), so the page's two engines share one implementation.
 
 use wasm_bindgen::prelude::wasm_bindgen;
 

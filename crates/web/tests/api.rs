@@ -199,6 +199,46 @@ fn sweep_points_are_the_lab_s_sweep_rows() {
     assert!(past["error"]["message"].as_str().unwrap().contains("6 runs"), "{past}");
 }
 
+/// `"row": "core"`, as the page asks for its f and e curves: the lab's core rows, every field
+/// to the bit (the exergy and Figure S1 ones null, as JSON writes NaN); a bad value, or a row
+/// asked of `simulate`, is refused naming the field.
+#[test]
+fn core_sweep_points_are_the_lab_s_core_rows() {
+    let mut req = json!({"toml": db_text(), "mechanisms": ["iear"], "duration_s": 30,
+                         "p_high": ["60 kPa", "80 kPa"], "row": "core"});
+    let system = airloop_config::parse(db_text(), "x").unwrap();
+    let mut base = Experiment::from_system(&system, Mechanism::Iear);
+    base.options.duration_s = 30.0;
+    base.core_only = true;
+    for (i, p_high_pa) in [60e3, 80e3].into_iter().enumerate() {
+        let lab = airloop_lab::run_row(
+            &system,
+            &Experiment {
+                p_high_pa,
+                ..base.clone()
+            },
+        )
+        .unwrap();
+        let text = api::sweep_point(&req.to_string(), i);
+        let out: Value = serde_json::from_str(&text).unwrap();
+        assert_eq!(out["ok"], true, "{out}");
+        assert!(out["row"]["exergy_supplied_mwh_per_cycle"].is_null(), "{out}");
+        for (key, v) in serde_json::to_value(&lab).unwrap().as_object().unwrap() {
+            match v.as_f64() {
+                Some(x) => assert_eq!(numbers_of(&text, key)[0].to_bits(), x.to_bits(), "run {i}: {key}"),
+                None => assert_eq!(&out["row"][key], v, "run {i}: {key}"),
+            }
+        }
+    }
+    req["row"] = json!("lean");
+    let bad: Value = serde_json::from_str(&api::sweep_size(&req.to_string())).unwrap();
+    assert_eq!(bad["error"]["path"], "row", "{bad}");
+    assert!(bad["error"]["message"].as_str().unwrap().contains("'lean'"), "{bad}");
+    let sim = json!({"toml": db_text(), "mechanisms": ["dido"], "duration_s": 5, "row": "core"});
+    let refused: Value = serde_json::from_str(&api::simulate(&sim.to_string())).unwrap();
+    assert_eq!(refused["error"]["path"], "row", "{refused}");
+}
+
 #[test]
 fn a_sweep_is_bounded_before_it_starts() {
     let req = json!({"toml": db_text(), "p_high": {"from": "50 kPa", "to": "100 kPa", "step": "1 Pa"}});
