@@ -76,22 +76,15 @@ fn run_json_has_every_result_field() {
         ],
     ));
     let r = &v["results"][0];
-    for k in [
-        "mechanism",
-        "p_high_kpa",
-        "p_low_kpa",
-        "dp_kpa",
-        "steady",
-        "frequency_hz",
-        "tank_pressure_kpa",
-        "valves_on_avg",
-        "valve_power_w",
-        "pump_power_w",
-        "power_w",
-        "energy_mwh_per_cycle",
-    ] {
+    // Every field of the contract and no other (its order: lab's test of `FIELDS`).
+    for k in airloop_lab::ResultRow::FIELDS {
         assert!(r.get(k).is_some(), "field {k} missing in {r}");
     }
+    assert_eq!(
+        r.as_object().unwrap().len(),
+        airloop_lab::ResultRow::FIELDS.len(),
+        "{r}"
+    );
     assert_eq!(r["mechanism"], "iear");
     assert!((r["p_high_kpa"].as_f64().unwrap() - 70.0).abs() < 1e-9);
     // P = P_valves + P_pump and e = P/f in mWh (1 mWh = 3.6 J).
