@@ -152,6 +152,9 @@ impl Stepper for AnyStepper {
     fn interpolate(&self, t: f64, out: &mut [f64]) {
         dispatch!(self, s => s.interpolate(t, out))
     }
+    fn enclosure(&self, i: usize) -> Option<(f64, f64)> {
+        dispatch!(self, s => s.enclosure(i))
+    }
     fn work(&self) -> Work {
         dispatch!(self, s => s.work())
     }

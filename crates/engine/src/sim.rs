@@ -7,7 +7,9 @@
 //!   commands change. There the step is truncated and the integrator restarted. A sample at
 //!   which the controller could not act (no watched condition holds, its next deadline is
 //!   ahead) is not passed to it (`Quiet` in this file): the same run, without 95 % of the
-//!   updates.
+//!   updates. Where the dense output's bounds show that no watched condition can hold in a
+//!   step ([`Stepper::enclosure`]), its samples before the deadline are not even
+//!   interpolated.
 //! - [`Mode::EventLocated`]: the controller acts at the exact time a watched condition becomes
 //!   true, located on the dense output to [`EVENT_TIME_TOL_S`].
 //!
@@ -898,10 +900,25 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             // A record that begins inside this step interpolates its first samples itself.
             let stash = keep && self.recording;
             let mut restarted = false;
+            // Samples where the controller is sure to be quiet are passed over, not
+            // interpolated (unless a record keeps their pressures).
+            let mut clear = !stash && quiet.clear_over(&self.stepper);
             loop {
-                let tk = k as f64 / rate_hz;
+                let mut tk = k as f64 / rate_hz;
                 if tk > t1 {
                     break;
+                }
+                if clear && tk < quiet.until_s {
+                    let until = quiet.until_s;
+                    let due = |j: u64| {
+                        let t = j as f64 / rate_hz;
+                        t <= t1 && t < until
+                    };
+                    k = first_failing_near(k, (t1.min(until) * rate_hz) as u64, due);
+                    tk = k as f64 / rate_hz;
+                    if tk > t1 {
+                        break;
+                    }
                 }
                 // The controller reads the pressures only; the whole state is interpolated
                 // where the method restarts from it.
@@ -924,6 +941,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                     restarted = true;
                     break;
                 }
+                clear = !stash && quiet.clear_over(&self.stepper);
             }
             if !restarted {
                 self.record_until(t1, false)?;
@@ -1028,6 +1046,20 @@ fn first_failing(from: u64, holds: impl Fn(u64) -> bool) -> u64 {
         }
     }
     hi
+}
+
+/// [`first_failing`] from a `guess` near the answer (within a sample or two): a few tests
+/// from there, back while the one before fails, then on while it holds. The same answer for
+/// any guess.
+fn first_failing_near(from: u64, guess: u64, holds: impl Fn(u64) -> bool) -> u64 {
+    let mut k = guess.max(from);
+    while k > from && !holds(k - 1) {
+        k -= 1;
+    }
+    while holds(k) {
+        k += 1;
+    }
+    k
 }
 
 /// The samples of a [`TraceColumns::Indicators`] record from `next_out` on while `due` (at
@@ -1174,6 +1206,24 @@ impl Quiet {
     fn holds(&self, t: f64, p: &[f64]) -> bool {
         t < self.until_s && !self.watch.iter().any(|c| c.holds(p))
     }
+
+    /// Whether no watched condition can hold anywhere in the last step of `st`, by its
+    /// [`Stepper::enclosure`]s of the pressures: then [`holds`](Self::holds) is true at every
+    /// sample of the step before `until_s`, and those samples need not be interpolated.
+    /// Exact: a bound shows a condition false at every value the interpolation can give,
+    /// and `margin`'s subtraction has the sign of the exact difference (for `DiffAtMost`,
+    /// `fl(p_a − p_b)` is at least `fl(lo_a − hi_b)`, rounding being monotone). A NaN bound
+    /// compares false and holds nothing out.
+    fn clear_over<S: Stepper>(&self, st: &S) -> bool {
+        self.watch.iter().all(|c| match *c {
+            Condition::AtLeast { node, p_pa } => st.enclosure(node).is_some_and(|(_, hi)| hi < p_pa),
+            Condition::AtMost { node, p_pa } => st.enclosure(node).is_some_and(|(lo, _)| lo > p_pa),
+            Condition::DiffAtMost { a, b, dp_pa } => match (st.enclosure(a), st.enclosure(b)) {
+                (Some((lo_a, _)), Some((_, hi_b))) => lo_a - hi_b > dp_pa,
+                _ => false,
+            },
+        })
+    }
 }
 
 /// Illinois (modified regula falsi) on the dense output: the crossing of `c` in `(a, b]`,
@@ -1227,6 +1277,27 @@ mod tests {
                     k += 1;
                 }
                 assert_eq!(first_failing(from, holds), k, "from {from}, end {end}");
+            }
+        }
+    }
+
+    /// From any guess, near or not, the search from a guess stops where the loop does.
+    #[test]
+    fn the_first_failing_sample_from_a_guess_is_the_loops() {
+        for from in [0u64, 1, 7, 20_000] {
+            for end in [0u64, 1, 2, 3, 5, 8, 100, 20_003] {
+                let holds = |k: u64| k < end && (k as f64 / 1000.0) < 20.0015;
+                let mut k = from;
+                while holds(k) {
+                    k += 1;
+                }
+                for guess in [0, from, k.saturating_sub(2), k.saturating_sub(1), k, k + 1, k + 3] {
+                    assert_eq!(
+                        first_failing_near(from, guess, holds),
+                        k,
+                        "from {from}, end {end}, guess {guess}"
+                    );
+                }
             }
         }
     }

@@ -221,7 +221,96 @@ impl Stepper for Dopri5 {
         }
     }
 
+    /// `r₀ ± (|r₁| + |r₂| + |r₃| + |r₄|)`: with `s` and `1 − s` in `[0, 1]` (the clamp) each
+    /// Horner term is at most its coefficient's magnitude. The rounding of the evaluation's
+    /// eight operations is below `8u·(|r₀| + b)`, `u = 2⁻⁵³`; the bounds are widened by
+    /// `1e-9·(|r₀| + b)`, far more, which absorbs their own rounding too. A NaN or an
+    /// infinity gives NaN or infinite bounds, which hold nothing out.
+    fn enclosure(&self, i: usize) -> Option<(f64, f64)> {
+        if self.t - self.t_prev <= 0.0 {
+            // `interpolate` copies the state.
+            let y = self.y[i];
+            return Some((y, y));
+        }
+        let r = &self.rcont[i];
+        let b = r[1].abs() + r[2].abs() + r[3].abs() + r[4].abs();
+        let slack = 1e-9 * (r[0].abs() + b);
+        Some((r[0] - b - slack, r[0] + b + slack))
+    }
+
     fn work(&self) -> Work {
         self.work
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pressure-like components (large value, fast swings) and a quadrature, so the
+    /// continuous extension bends within a step.
+    struct Swing;
+
+    impl OdeSystem for Swing {
+        type Error = ();
+        fn dim(&self) -> usize {
+            3
+        }
+        fn controlled(&self) -> usize {
+            2
+        }
+        fn atol(&self, _: usize) -> f64 {
+            1.0
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), ()> {
+            dy[0] = 4e5 * (9.0 * t).cos() - 0.5 * (y[0] - 1e5);
+            dy[1] = -3e4 * (y[1] - 2e5) * 1e-4 + 2e5 * (23.0 * t).sin();
+            dy[2] = y[0] * 1e-5;
+            Ok(())
+        }
+    }
+
+    /// Every interpolated value of every step, ends included, lies in the step's enclosure,
+    /// and the enclosure is within a factor of the step's own swing (Horner's terms cancel, the
+    /// bound adds their magnitudes; a useless bound would be far wider).
+    #[test]
+    fn the_enclosure_holds_every_interpolated_value() {
+        let tol = Tolerances {
+            rtol: 1e-6,
+            h_max_s: 0.05,
+            h_min_s: 1e-12,
+        };
+        let mut st = Dopri5::new(3, tol);
+        let mut sys = Swing;
+        st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        // Right after a reset: the state itself.
+        for i in 0..3 {
+            assert_eq!(st.enclosure(i), Some((st.y()[i], st.y()[i])));
+        }
+        let mut out = [0.0; 3];
+        for _ in 0..200 {
+            let t0 = st.t();
+            let y0 = st.y().to_vec();
+            let t1 = st.step(&mut sys, 2.0).unwrap();
+            for i in 0..3 {
+                let (lo, hi) = st.enclosure(i).unwrap();
+                let (mut least, mut most) = (f64::INFINITY, f64::NEG_INFINITY);
+                for j in 0..=1000 {
+                    let t = t0 + (t1 - t0) * j as f64 / 1000.0;
+                    st.interpolate(t, &mut out);
+                    assert!(
+                        lo <= out[i] && out[i] <= hi,
+                        "{i} at {t}: {} outside [{lo}, {hi}]",
+                        out[i]
+                    );
+                    (least, most) = (least.min(out[i]), most.max(out[i]));
+                }
+                let swing = (most - least).max((st.y()[i] - y0[i]).abs());
+                assert!(
+                    hi - lo <= 20.0 * swing + 1e-6 * y0[i].abs(),
+                    "{i}: [{lo}, {hi}] for a swing of {swing}"
+                );
+            }
+        }
     }
 }

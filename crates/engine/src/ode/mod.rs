@@ -80,6 +80,13 @@ pub trait Stepper {
     /// State at `t` within the last step, from the continuous extension: its `out.len()`
     /// leading components (a caller that reads only the pressures interpolates only those).
     fn interpolate(&self, t: f64, out: &mut [f64]);
+    /// Bounds `(lo, hi)` on component `i` of the continuous extension over the last step:
+    /// every value [`interpolate`](Self::interpolate) gives for it, at any time, lies in
+    /// them (rounding included). `None` where the method gives none. Sampled control reads
+    /// them to pass over the samples of a step where no watched condition can hold.
+    fn enclosure(&self, _i: usize) -> Option<(f64, f64)> {
+        None
+    }
     fn work(&self) -> Work;
 }
 
