@@ -106,9 +106,11 @@ pub enum CosimError {
 }
 
 /// The integrators of [`IntegratorKind`] behind one type, so that the handle is not generic in
-/// its method (dispatch by `match`: the arithmetic is that of the method itself).
+/// its method (dispatch by `match`: the arithmetic is that of the method itself). Dormand–
+/// Prince is boxed: it keeps the last step's stages for its dense output, several times the
+/// others' size.
 pub(crate) enum AnyStepper {
-    Dopri5(Dopri5),
+    Dopri5(Box<Dopri5>),
     Bs23(Bs23),
     Rk4(Rk4Fixed),
 }
@@ -116,7 +118,7 @@ pub(crate) enum AnyStepper {
 impl AnyStepper {
     fn new(kind: IntegratorKind, dim: usize, opts: &Options) -> Self {
         match kind {
-            IntegratorKind::Dopri5 => AnyStepper::Dopri5(Dopri5::new(dim, opts.tolerances)),
+            IntegratorKind::Dopri5 => AnyStepper::Dopri5(Box::new(Dopri5::new(dim, opts.tolerances))),
             IntegratorKind::Bs23 => AnyStepper::Bs23(Bs23::new(dim, opts.tolerances)),
             IntegratorKind::Rk4Fixed { h_s } => AnyStepper::Rk4(Rk4Fixed::new(dim, h_s)),
         }

@@ -59,15 +59,32 @@ pub struct Dopri5 {
     t_prev: f64,
     h: f64,
     y: Vec<f64>,
+    /// `k[0]` is the slope at `(t, y)` (first same as last), which the attempts read; they
+    /// write `k[1..]`.
     k: [Vec<f64>; 7],
     ytmp: Vec<f64>,
     ynew: Vec<f64>,
     err: Vec<f64>,
-    /// Dense-output coefficients, the five of each component together (one bounds check and
-    /// one cache line per component interpolated).
+    /// Dense-output coefficients of the controlled components (the pressures), the five of
+    /// each together (one bounds check and one cache line per component interpolated).
     rcont: Vec<[f64; 5]>,
+    /// Components with coefficients in `rcont`: the rest (quadratures, read only where the
+    /// method restarts) are formed on demand from the last step's own values below, which
+    /// no attempt writes, so they stay the last step's after a failed one too.
+    m: usize,
+    /// Size of the last step, start state and slope, and its stages 3 to 6.
+    h_step: f64,
+    y_prev: Vec<f64>,
+    f_prev: Vec<f64>,
+    stages: [Vec<f64>; 4],
     work: Work,
     err_prev: f64,
+}
+
+/// The continuous extension at `s` (with `s1 = 1 − s`) from a component's coefficients.
+#[inline(always)]
+fn dense(r: &[f64; 5], s: f64, s1: f64) -> f64 {
+    r[0] + s * (r[1] + s1 * (r[2] + s * (r[3] + s1 * r[4])))
 }
 
 impl Dopri5 {
@@ -84,6 +101,11 @@ impl Dopri5 {
             ynew: v(),
             err: v(),
             rcont: vec![[0.0; 5]; n],
+            m: n,
+            h_step: 0.0,
+            y_prev: v(),
+            f_prev: v(),
+            stages: [v(), v(), v(), v()],
             work: Work::default(),
             err_prev: ERR_FLOOR,
         }
@@ -139,6 +161,29 @@ impl Dopri5 {
         }
         Ok(error_norm(sys, self.tol.rtol, y, ynew, err))
     }
+
+    #[cold]
+    #[inline(never)]
+    fn cold_coefficients(&self, i: usize) -> [f64; 5] {
+        self.coefficients(i)
+    }
+
+    /// The dense-output coefficients of component `i ≥ m` of the last step: what `step`
+    /// forms for the controlled components, by the same operations.
+    fn coefficients(&self, i: usize) -> [f64; 5] {
+        let h = self.h_step;
+        let (y0, y1, k0, k6) = (self.y_prev[i], self.y[i], self.f_prev[i], self.k[0][i]);
+        let [k2, k3, k4, k5] = &self.stages;
+        let dy = y1 - y0;
+        let bspl = h * k0 - dy;
+        [
+            y0,
+            dy,
+            bspl,
+            dy - h * k6 - bspl,
+            h * (D1 * k0 + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6),
+        ]
+    }
 }
 
 impl Stepper for Dopri5 {
@@ -160,10 +205,7 @@ impl Stepper for Dopri5 {
         } else {
             guess
         };
-        // Dense output of a zero-length "step" is the state itself.
-        for (r, &yi) in self.rcont.iter_mut().zip(y) {
-            *r = [yi, 0.0, 0.0, 0.0, 0.0];
-        }
+        // The dense output of a zero-length "step" is the state itself (`t_prev = t`).
         Ok(())
     }
 
@@ -176,10 +218,11 @@ impl Stepper for Dopri5 {
         self.err_prev = err_prev;
         let h = acc.h;
         let n = self.y.len();
-        let (y, ynew, rcont) = (&self.y[..n], &self.ynew[..n], &mut self.rcont[..n]);
+        let m = sys.controlled().min(n);
+        let (y, ynew, rcont) = (&self.y[..m], &self.ynew[..m], &mut self.rcont[..m]);
         let [k0, _, k2, k3, k4, k5, k6] = &self.k;
-        let (k0, k2, k3, k4, k5, k6) = (&k0[..n], &k2[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n]);
-        for i in 0..n {
+        let (k0, k2, k3, k4, k5, k6) = (&k0[..m], &k2[..m], &k3[..m], &k4[..m], &k5[..m], &k6[..m]);
+        for i in 0..m {
             let dy = ynew[i] - y[i];
             let bspl = h * k0[i] - dy;
             rcont[i] = [
@@ -190,10 +233,20 @@ impl Stepper for Dopri5 {
                 h * (D1 * k0[i] + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6[i]),
             ];
         }
+        self.m = m;
+        self.h_step = h;
         self.t_prev = t;
         self.t = if acc.clamped { t_max } else { t + h };
+        // The step's start, end and stages become the dense output's; the end's slope the
+        // next step's first (FSAL). Buffers change places, no value is copied.
+        std::mem::swap(&mut self.y_prev, &mut self.y);
         std::mem::swap(&mut self.y, &mut self.ynew);
-        self.k.swap(0, 6); // FSAL
+        let [k0, _, k2, k3, k4, k5, k6] = &mut self.k;
+        std::mem::swap(&mut self.f_prev, k0);
+        std::mem::swap(k0, k6);
+        for (d, k) in self.stages.iter_mut().zip([k2, k3, k4, k5]) {
+            std::mem::swap(d, k);
+        }
         self.work.steps += 1;
         self.work.rejected += acc.rejected;
         self.h = acc.next_h;
@@ -216,8 +269,13 @@ impl Stepper for Dopri5 {
         }
         let s = ((t - self.t_prev) / h).clamp(0.0, 1.0);
         let s1 = 1.0 - s;
-        for (o, r) in out.iter_mut().zip(&self.rcont) {
-            *o = r[0] + s * (r[1] + s1 * (r[2] + s * (r[3] + s1 * r[4])));
+        let m = self.m.min(out.len());
+        let (head, rest) = out.split_at_mut(m);
+        for (o, r) in head.iter_mut().zip(&self.rcont[..m]) {
+            *o = dense(r, s, s1);
+        }
+        for (i, o) in (m..).zip(rest) {
+            *o = dense(&self.coefficients(i), s, s1);
         }
     }
 
@@ -226,13 +284,22 @@ impl Stepper for Dopri5 {
     /// eight operations is below `8u·(|r₀| + b)`, `u = 2⁻⁵³`; the bounds are widened by
     /// `1e-9·(|r₀| + b)`, far more, which absorbs their own rounding too. A NaN or an
     /// infinity gives NaN or infinite bounds, which hold nothing out.
+    #[inline(always)]
     fn enclosure(&self, i: usize) -> Option<(f64, f64)> {
         if self.t - self.t_prev <= 0.0 {
             // `interpolate` copies the state.
             let y = self.y[i];
             return Some((y, y));
         }
-        let r = &self.rcont[i];
+        let quadrature;
+        let r = match self.rcont[..self.m].get(i) {
+            Some(r) => r,
+            None => {
+                // Not for sampled control, whose conditions read pressures.
+                quadrature = self.cold_coefficients(i);
+                &quadrature
+            }
+        };
         let b = r[1].abs() + r[2].abs() + r[3].abs() + r[4].abs();
         let slack = 1e-9 * (r[0].abs() + b);
         Some((r[0] - b - slack, r[0] + b + slack))
@@ -249,7 +316,10 @@ mod tests {
 
     /// Pressure-like components (large value, fast swings) and a quadrature, so the
     /// continuous extension bends within a step.
-    struct Swing;
+    struct Swing {
+        /// Evaluations fail from this time on.
+        fail_from_s: f64,
+    }
 
     impl OdeSystem for Swing {
         type Error = ();
@@ -263,6 +333,11 @@ mod tests {
             1.0
         }
         fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), ()> {
+            if t >= self.fail_from_s {
+                // A wild stage first, as a failing model leaves its outputs.
+                dy.fill(1e30);
+                return Err(());
+            }
             dy[0] = 4e5 * (9.0 * t).cos() - 0.5 * (y[0] - 1e5);
             dy[1] = -3e4 * (y[1] - 2e5) * 1e-4 + 2e5 * (23.0 * t).sin();
             dy[2] = y[0] * 1e-5;
@@ -281,7 +356,9 @@ mod tests {
             h_min_s: 1e-12,
         };
         let mut st = Dopri5::new(3, tol);
-        let mut sys = Swing;
+        let mut sys = Swing {
+            fail_from_s: f64::INFINITY,
+        };
         st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
         // Right after a reset: the state itself.
         for i in 0..3 {
@@ -312,5 +389,42 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The whole state's continuous extension (the quadratures formed on demand from the
+    /// step's kept values) is the last accepted step's, the same bits, after a step that
+    /// failed: the attempts write none of what it reads.
+    #[test]
+    fn a_failed_step_leaves_the_last_steps_dense_output() {
+        let tol = Tolerances {
+            rtol: 1e-6,
+            h_max_s: 0.05,
+            h_min_s: 1e-3,
+        };
+        let mut st = Dopri5::new(3, tol);
+        let mut sys = Swing {
+            fail_from_s: f64::INFINITY,
+        };
+        st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        for _ in 0..5 {
+            st.step(&mut sys, 2.0).unwrap();
+        }
+        let (t0, t1) = (st.t_prev, st.t());
+        let at = |st: &Dopri5| {
+            (0..=20)
+                .map(|j| {
+                    let mut out = [0.0; 3];
+                    st.interpolate(t0 + (t1 - t0) * j as f64 / 20.0, &mut out);
+                    out.map(f64::to_bits)
+                })
+                .collect::<Vec<_>>()
+        };
+        let before = at(&st);
+        let end = st.y().to_vec();
+        assert!(before[0][2] != before[20][2], "the quadrature moves within the step");
+        sys.fail_from_s = t1;
+        assert!(st.step(&mut sys, 2.0).is_err());
+        assert_eq!(at(&st), before);
+        assert_eq!(st.y(), &end[..]);
     }
 }
