@@ -150,6 +150,11 @@ impl OdeSystem for Plant<'_> {
         self.n_nodes()
     }
 
+    /// The pressures: `rates` reads no quadrature.
+    fn coupled(&self) -> usize {
+        self.n_nodes()
+    }
+
     fn atol(&self, i: usize) -> f64 {
         if i < self.n_nodes() { self.atol_pa } else { self.atol_kg }
     }

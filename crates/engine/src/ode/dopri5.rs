@@ -114,34 +114,37 @@ impl Dopri5 {
     /// Attempts a step of size `h`; returns the error norm. Every vector is cut to the state's
     /// length once, so the loops run without bounds checks; each stage sums its terms in the
     /// tableau's order from `0.0`, the same operations as a sum over the stage's coefficients.
+    /// The inner stages' states are formed only for the components the right-hand side reads
+    /// ([`OdeSystem::coupled`]); the new state for all.
     fn attempt<S: OdeSystem>(&mut self, sys: &mut S, h: f64) -> Result<f64, S::Error> {
         let t = self.t;
         let n = self.y.len();
+        let c = sys.coupled().min(n);
         let [k0, k1, k2, k3, k4, k5, k6] = &mut self.k;
         let y = &self.y[..n];
         let ytmp = &mut self.ytmp[..n];
         let k0 = &k0[..n];
-        for i in 0..n {
+        for i in 0..c {
             ytmp[i] = y[i] + h * (0.0 + A21 * k0[i]);
         }
         sys.rhs(t + C2 * h, ytmp, k1)?;
         let k1 = &k1[..n];
-        for i in 0..n {
+        for i in 0..c {
             ytmp[i] = y[i] + h * (0.0 + A31 * k0[i] + A32 * k1[i]);
         }
         sys.rhs(t + C3 * h, ytmp, k2)?;
         let k2 = &k2[..n];
-        for i in 0..n {
+        for i in 0..c {
             ytmp[i] = y[i] + h * (0.0 + A41 * k0[i] + A42 * k1[i] + A43 * k2[i]);
         }
         sys.rhs(t + C4 * h, ytmp, k3)?;
         let k3 = &k3[..n];
-        for i in 0..n {
+        for i in 0..c {
             ytmp[i] = y[i] + h * (0.0 + A51 * k0[i] + A52 * k1[i] + A53 * k2[i] + A54 * k3[i]);
         }
         sys.rhs(t + C5 * h, ytmp, k4)?;
         let k4 = &k4[..n];
-        for i in 0..n {
+        for i in 0..c {
             ytmp[i] = y[i] + h * (0.0 + A61 * k0[i] + A62 * k1[i] + A63 * k2[i] + A64 * k3[i] + A65 * k4[i]);
         }
         sys.rhs(t + h, ytmp, k5)?;
@@ -321,6 +324,29 @@ mod tests {
         fail_from_s: f64,
     }
 
+    /// [`Swing`], saying that its right-hand side reads the pressures only (it does).
+    struct CoupledSwing(Swing);
+
+    impl OdeSystem for CoupledSwing {
+        type Error = ();
+        fn dim(&self) -> usize {
+            self.0.dim()
+        }
+        fn controlled(&self) -> usize {
+            self.0.controlled()
+        }
+        fn coupled(&self) -> usize {
+            2
+        }
+        fn atol(&self, i: usize) -> f64 {
+            self.0.atol(i)
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), ()> {
+            assert!(y[2].is_finite(), "the quadrature's slot holds a number (not read)");
+            self.0.rhs(t, y, dy)
+        }
+    }
+
     impl OdeSystem for Swing {
         type Error = ();
         fn dim(&self) -> usize {
@@ -338,7 +364,9 @@ mod tests {
                 dy.fill(1e30);
                 return Err(());
             }
-            dy[0] = 4e5 * (9.0 * t).cos() - 0.5 * (y[0] - 1e5);
+            // A jump in the slope now and then, where steps are rejected.
+            let jump = if (3.0 * t).sin() > 0.0 { 3e5 } else { -3e5 };
+            dy[0] = 4e5 * (9.0 * t).cos() - 0.5 * (y[0] - 1e5) + jump;
             dy[1] = -3e4 * (y[1] - 2e5) * 1e-4 + 2e5 * (23.0 * t).sin();
             dy[2] = y[0] * 1e-5;
             Ok(())
@@ -426,5 +454,33 @@ mod tests {
         assert!(st.step(&mut sys, 2.0).is_err());
         assert_eq!(at(&st), before);
         assert_eq!(st.y(), &end[..]);
+    }
+
+    /// Forming the inner stages for the coupled components only leaves every step, state,
+    /// rejection and interpolated value as they were.
+    #[test]
+    fn stages_of_the_coupled_components_only_change_no_bit() {
+        let tol = Tolerances::default();
+        let (mut a, mut b) = (Dopri5::new(3, tol), Dopri5::new(3, tol));
+        let mut all = Swing {
+            fail_from_s: f64::INFINITY,
+        };
+        let mut coupled = CoupledSwing(Swing {
+            fail_from_s: f64::INFINITY,
+        });
+        a.reset(&mut all, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        b.reset(&mut coupled, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        let (mut oa, mut ob) = ([0.0; 3], [0.0; 3]);
+        while a.t() < 3.0 {
+            let ta = a.step(&mut all, 3.0).unwrap();
+            assert_eq!(ta.to_bits(), b.step(&mut coupled, 3.0).unwrap().to_bits());
+            assert_eq!(a.y(), b.y());
+            let t = 0.5 * (a.t_prev + ta);
+            a.interpolate(t, &mut oa);
+            b.interpolate(t, &mut ob);
+            assert_eq!(oa.map(f64::to_bits), ob.map(f64::to_bits));
+        }
+        assert_eq!(a.work(), b.work());
+        assert!(a.work().rejected > 0, "the run exercises rejections too");
     }
 }

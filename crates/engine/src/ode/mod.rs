@@ -23,6 +23,11 @@ pub trait OdeSystem {
     fn controlled(&self) -> usize {
         self.dim()
     }
+    /// Leading components that [`rhs`](Self::rhs) reads: the others (quadratures) enter no
+    /// right-hand side, so a method need not form them at its inner stages.
+    fn coupled(&self) -> usize {
+        self.dim()
+    }
     /// Absolute tolerance of component `i`.
     fn atol(&self, i: usize) -> f64;
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Self::Error>;
