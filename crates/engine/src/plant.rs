@@ -68,8 +68,25 @@ impl<'n> Plant<'n> {
         let before = self.valves[v];
         self.valves[v].set_command(&self.net.valves[v].timing, t_s, on);
         if self.valves[v] != before {
-            self.ramps[v] = self.valves[v].ramp(&self.net.valves[v].timing);
-            self.derive_kinks();
+            let timing = &self.net.valves[v].timing;
+            self.ramps[v] = self.valves[v].ramp(timing);
+            // Only this valve's kinks change: out with the old, in with the new, each where
+            // it sorts, the list `derive_kinks` would make (kinks that compare equal are the
+            // same number), without sorting them all again at every command.
+            let finite = |ks: Option<[f64; 2]>| ks.into_iter().flatten().filter(|k| k.is_finite());
+            for k in finite(before.kinks(timing)) {
+                let at = self.kinks.partition_point(|x| x.total_cmp(&k).is_lt());
+                if self.kinks.get(at).is_none_or(|x| x.to_bits() != k.to_bits()) {
+                    // Not listed (not possible while the list follows the states): derive it.
+                    self.derive_kinks();
+                    return;
+                }
+                self.kinks.remove(at);
+            }
+            for k in finite(self.valves[v].kinks(timing)) {
+                let at = self.kinks.partition_point(|x| x.total_cmp(&k).is_lt());
+                self.kinks.insert(at, k);
+            }
         }
     }
 
@@ -230,6 +247,10 @@ mod tests {
             };
             let v = (rand() * 6.0) as usize;
             plant.set_command(v, t, rand() < 0.5);
+            // The list kept up by each command is the one derived afresh.
+            let kept: Vec<u64> = plant.kinks.iter().map(|k| k.to_bits()).collect();
+            plant.derive_kinks();
+            assert_eq!(kept, plant.kinks.iter().map(|k| k.to_bits()).collect::<Vec<_>>());
             for probe in [0.0, 1e-12, 1e-9, 0.05, 0.1, 0.2, 0.2 + 1e-10, 0.4] {
                 let at = t + probe * rand().max(0.5);
                 assert_eq!(
