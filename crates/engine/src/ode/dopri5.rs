@@ -81,6 +81,23 @@ pub struct Dopri5 {
     err_prev: f64,
 }
 
+/// One inner stage's state, `out[i] = y[i] + h·(0 + Σⱼ a[j]·k[j][i])` with the terms in the
+/// tableau's order. A function of its own so that `out` is known not to overlap the slopes:
+/// the loops over a few pressures then carry no run-time overlap checks.
+#[inline(always)]
+fn stage<const J: usize>(out: &mut [f64], y: &[f64], h: f64, a: [f64; J], k: [&[f64]; J]) {
+    let len = out.len();
+    let y = &y[..len];
+    let k = k.map(|kj| &kj[..len]);
+    for i in 0..len {
+        let mut sum = 0.0;
+        for j in 0..J {
+            sum += a[j] * k[j][i];
+        }
+        out[i] = y[i] + h * sum;
+    }
+}
+
 /// The continuous extension at `s` (with `s1 = 1 − s`) from a component's coefficients.
 #[inline(always)]
 fn dense(r: &[f64; 5], s: f64, s1: f64) -> f64 {
@@ -124,29 +141,19 @@ impl Dopri5 {
         let y = &self.y[..n];
         let ytmp = &mut self.ytmp[..n];
         let k0 = &k0[..n];
-        for i in 0..c {
-            ytmp[i] = y[i] + h * (0.0 + A21 * k0[i]);
-        }
+        stage(&mut ytmp[..c], y, h, [A21], [k0]);
         sys.rhs(t + C2 * h, ytmp, k1)?;
         let k1 = &k1[..n];
-        for i in 0..c {
-            ytmp[i] = y[i] + h * (0.0 + A31 * k0[i] + A32 * k1[i]);
-        }
+        stage(&mut ytmp[..c], y, h, [A31, A32], [k0, k1]);
         sys.rhs(t + C3 * h, ytmp, k2)?;
         let k2 = &k2[..n];
-        for i in 0..c {
-            ytmp[i] = y[i] + h * (0.0 + A41 * k0[i] + A42 * k1[i] + A43 * k2[i]);
-        }
+        stage(&mut ytmp[..c], y, h, [A41, A42, A43], [k0, k1, k2]);
         sys.rhs(t + C4 * h, ytmp, k3)?;
         let k3 = &k3[..n];
-        for i in 0..c {
-            ytmp[i] = y[i] + h * (0.0 + A51 * k0[i] + A52 * k1[i] + A53 * k2[i] + A54 * k3[i]);
-        }
+        stage(&mut ytmp[..c], y, h, [A51, A52, A53, A54], [k0, k1, k2, k3]);
         sys.rhs(t + C5 * h, ytmp, k4)?;
         let k4 = &k4[..n];
-        for i in 0..c {
-            ytmp[i] = y[i] + h * (0.0 + A61 * k0[i] + A62 * k1[i] + A63 * k2[i] + A64 * k3[i] + A65 * k4[i]);
-        }
+        stage(&mut ytmp[..c], y, h, [A61, A62, A63, A64, A65], [k0, k1, k2, k3, k4]);
         sys.rhs(t + h, ytmp, k5)?;
         let k5 = &k5[..n];
         let ynew = &mut self.ynew[..n];
