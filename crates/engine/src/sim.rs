@@ -1048,18 +1048,16 @@ fn first_failing(from: u64, holds: impl Fn(u64) -> bool) -> u64 {
     hi
 }
 
-/// [`first_failing`] from a `guess` near the answer (within a sample or two): a few tests
-/// from there, back while the one before fails, then on while it holds. The same answer for
-/// any guess.
+/// [`first_failing`] from a `guess` near the answer: two tests where the guess is right (the
+/// one before holds, it fails), the galloping search from the guess or from `from` where
+/// not. The same answer for any guess. (A plain walk from the guess was turned into a
+/// 16-wide vector loop, ten times the two tests.)
 fn first_failing_near(from: u64, guess: u64, holds: impl Fn(u64) -> bool) -> u64 {
-    let mut k = guess.max(from);
-    while k > from && !holds(k - 1) {
-        k -= 1;
+    let k = guess.max(from);
+    if k > from && !holds(k - 1) {
+        return first_failing(from, holds);
     }
-    while holds(k) {
-        k += 1;
-    }
-    k
+    first_failing(k, holds)
 }
 
 /// The samples of a [`TraceColumns::Indicators`] record from `next_out` on while `due` (at
