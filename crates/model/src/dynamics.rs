@@ -543,7 +543,10 @@ pub struct Rates<'a> {
 /// `ws` (only the out-of-domain count). Networks of fewer than 16 nodes keep their scratch
 /// on the stack, and a passage whose valve is closed is skipped: it moves no air, and adding
 /// its zero flow to a balance leaves the balance's bits as they are (a balance starts at +0
-/// and no sum of flows makes it −0).
+/// and no sum of flows makes it −0). Always inlined: its one caller in a run is the engine's
+/// right-hand side, where the slices' splitting and the size checks then fold into it
+/// (docs/decisions/integrator.md, "Engine, third pass").
+#[inline(always)]
 pub fn rates(
     net: &Network,
     t_s: f64,
