@@ -86,9 +86,23 @@ pub struct Dopri5 {
 /// the loops over a few pressures then carry no run-time overlap checks.
 #[inline(always)]
 fn stage<const J: usize>(out: &mut [f64], y: &[f64], h: f64, a: [f64; J], k: [&[f64]; J]) {
-    let len = out.len();
+    // The small networks' sizes as constants: the loop unrolls to straight code (a loop of
+    // three became a two-wide vector step, a scalar one and their set-up).
+    match out.len() {
+        3 => stage_of(3, out, y, h, a, k),
+        4 => stage_of(4, out, y, h, a, k),
+        len => stage_of(len, out, y, h, a, k),
+    }
+}
+
+#[inline(always)]
+fn stage_of<const J: usize>(len: usize, out: &mut [f64], y: &[f64], h: f64, a: [f64; J], k: [&[f64]; J]) {
+    let out = &mut out[..len];
     let y = &y[..len];
-    let k = k.map(|kj| &kj[..len]);
+    for kj in &k {
+        // Once, so that the loop carries no bounds checks.
+        assert!(kj.len() >= len);
+    }
     for i in 0..len {
         let mut sum = 0.0;
         for j in 0..J {
@@ -271,6 +285,7 @@ impl Stepper for Dopri5 {
         &self.y
     }
 
+    #[inline]
     fn interpolate(&self, t: f64, out: &mut [f64]) {
         let h = self.t - self.t_prev;
         if h <= 0.0 {
