@@ -1,4 +1,6 @@
-use super::{ERR_FLOOR, OdeSystem, StepControl, StepError, Stepper, Tolerances, Work, adapt, error_norm, initial_step};
+use super::{
+    ERR_FLOOR, OdeSystem, StepControl, StepError, Stepper, Tolerances, Work, adapt, error_norm_of, initial_step,
+};
 
 // Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, Table II.5.2).
 const C2: f64 = 1.0 / 5.0;
@@ -112,6 +114,48 @@ fn stage_of<const J: usize>(len: usize, out: &mut [f64], y: &[f64], h: f64, a: [
     }
 }
 
+/// The embedded error estimate of the `m` controlled components into `err`, and its norm.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn error_of<S: OdeSystem>(
+    m: usize,
+    sys: &S,
+    rtol: f64,
+    h: f64,
+    y: &[f64],
+    ynew: &[f64],
+    k: [&[f64]; 6],
+    err: &mut [f64],
+) -> f64 {
+    let err = &mut err[..m];
+    let [k0, k2, k3, k4, k5, k6] = k;
+    let (k0, k2, k3, k4, k5, k6) = (&k0[..m], &k2[..m], &k3[..m], &k4[..m], &k5[..m], &k6[..m]);
+    for i in 0..m {
+        err[i] = h * (E1 * k0[i] + E3 * k2[i] + E4 * k3[i] + E5 * k4[i] + E6 * k5[i] + E7 * k6[i]);
+    }
+    error_norm_of(m, sys, rtol, y, ynew, err)
+}
+
+/// The dense-output coefficients of the `m` controlled components of the step from `y` to
+/// `ynew` (Hairer's DOPRI5 `contd5`).
+#[inline(always)]
+fn dense_coefficients(m: usize, h: f64, y: &[f64], ynew: &[f64], k: [&Vec<f64>; 6], rcont: &mut [[f64; 5]]) {
+    let (y, ynew, rcont) = (&y[..m], &ynew[..m], &mut rcont[..m]);
+    let [k0, k2, k3, k4, k5, k6] = k;
+    let (k0, k2, k3, k4, k5, k6) = (&k0[..m], &k2[..m], &k3[..m], &k4[..m], &k5[..m], &k6[..m]);
+    for i in 0..m {
+        let dy = ynew[i] - y[i];
+        let bspl = h * k0[i] - dy;
+        rcont[i] = [
+            y[i],
+            dy,
+            bspl,
+            dy - h * k6[i] - bspl,
+            h * (D1 * k0[i] + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6[i]),
+        ];
+    }
+}
+
 /// The continuous extension at `s` (with `s1 = 1 − s`) from a component's coefficients.
 #[inline(always)]
 fn dense(r: &[f64; 5], s: f64, s1: f64) -> f64 {
@@ -179,11 +223,13 @@ impl Dopri5 {
         let k6 = &k6[..n];
         // Only the components the norm reads: the quadratures have no error estimate.
         let m = sys.controlled().min(n);
-        let err = &mut self.err[..m];
-        for i in 0..m {
-            err[i] = h * (E1 * k0[i] + E3 * k2[i] + E4 * k3[i] + E5 * k4[i] + E6 * k5[i] + E7 * k6[i]);
-        }
-        Ok(error_norm(sys, self.tol.rtol, y, ynew, err))
+        let (rtol, err, k) = (self.tol.rtol, &mut self.err[..], [k0, k2, k3, k4, k5, k6]);
+        // The small networks' sizes as constants, as in `stage`.
+        Ok(match m {
+            3 => error_of(3, sys, rtol, h, y, ynew, k, err),
+            4 => error_of(4, sys, rtol, h, y, ynew, k, err),
+            m => error_of(m, sys, rtol, h, y, ynew, k, err),
+        })
     }
 
     #[cold]
@@ -243,19 +289,13 @@ impl Stepper for Dopri5 {
         let h = acc.h;
         let n = self.y.len();
         let m = sys.controlled().min(n);
-        let (y, ynew, rcont) = (&self.y[..m], &self.ynew[..m], &mut self.rcont[..m]);
         let [k0, _, k2, k3, k4, k5, k6] = &self.k;
-        let (k0, k2, k3, k4, k5, k6) = (&k0[..m], &k2[..m], &k3[..m], &k4[..m], &k5[..m], &k6[..m]);
-        for i in 0..m {
-            let dy = ynew[i] - y[i];
-            let bspl = h * k0[i] - dy;
-            rcont[i] = [
-                y[i],
-                dy,
-                bspl,
-                dy - h * k6[i] - bspl,
-                h * (D1 * k0[i] + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6[i]),
-            ];
+        let (y, ynew, rcont, k) = (&self.y, &self.ynew, &mut self.rcont, [k0, k2, k3, k4, k5, k6]);
+        // The small networks' sizes as constants, as in `stage`.
+        match m {
+            3 => dense_coefficients(3, h, y, ynew, k, rcont),
+            4 => dense_coefficients(4, h, y, ynew, k, rcont),
+            m => dense_coefficients(m, h, y, ynew, k, rcont),
         }
         self.m = m;
         self.h_step = h;

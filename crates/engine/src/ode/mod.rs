@@ -98,7 +98,13 @@ pub trait Stepper {
 /// Weighted RMS norm of an error estimate (Hairer, Nørsett & Wanner, II.4).
 #[inline]
 pub(crate) fn error_norm<S: OdeSystem>(sys: &S, rtol: f64, y0: &[f64], y1: &[f64], err: &[f64]) -> f64 {
-    let m = sys.controlled();
+    error_norm_of(sys.controlled(), sys, rtol, y0, y1, err)
+}
+
+/// [`error_norm`] over the `m` leading components (`sys.controlled()`), for a caller that
+/// knows `m` as a constant.
+#[inline(always)]
+pub(crate) fn error_norm_of<S: OdeSystem>(m: usize, sys: &S, rtol: f64, y0: &[f64], y1: &[f64], err: &[f64]) -> f64 {
     let (y0, y1, err) = (&y0[..m], &y1[..m], &err[..m]);
     let mut acc = 0.0;
     for i in 0..m {
