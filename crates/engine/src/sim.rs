@@ -369,7 +369,8 @@ pub(crate) struct Run<'a, C, S> {
 /// …` inside the current step (before its end), kept for a lean record at the control's rate:
 /// the same step's interpolant at the same time, so the same bits, without interpolating
 /// again. Emptied at every step and restart (the record of a sample on a step's end, or at a
-/// restart, comes from the next step, as without it).
+/// restart, comes from the next step, as without it). Samples the control passes over leave
+/// a gap, after which the kept run starts afresh.
 #[derive(Default)]
 pub(crate) struct Seen {
     k0: u64,
@@ -901,8 +902,9 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             let stash = keep && self.recording;
             let mut restarted = false;
             // Samples where the controller is sure to be quiet are passed over, not
-            // interpolated (unless a record keeps their pressures).
-            let mut clear = !stash && quiet.clear_over(&self.stepper);
+            // interpolated; a lean record interpolates those it does not find in `seen`
+            // itself (the same interpolant at the same time).
+            let mut clear = quiet.clear_over(&self.stepper);
             loop {
                 let mut tk = k as f64 / rate_hz;
                 if tk > t1 {
@@ -941,7 +943,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                     restarted = true;
                     break;
                 }
-                clear = !stash && quiet.clear_over(&self.stepper);
+                clear = quiet.clear_over(&self.stepper);
             }
             if !restarted {
                 self.record_until(t1, false)?;
