@@ -971,7 +971,9 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             // so that a threshold crossed and re-crossed within one step is not missed.
             let mut first: Option<f64> = None;
             for c in &watch {
-                if c.margin(&p_start) >= 0.0 {
+                // A condition that holds nowhere in the step has no crossing in it: the scan
+                // below would find none.
+                if c.margin(&p_start) >= 0.0 || cannot_hold(c, &self.stepper) {
                     continue;
                 }
                 let (mut a, mut ga) = (t0, c.margin(&p_start));
@@ -1215,14 +1217,21 @@ impl Quiet {
     /// `fl(p_a − p_b)` is at least `fl(lo_a − hi_b)`, rounding being monotone). A NaN bound
     /// compares false and holds nothing out.
     fn clear_over<S: Stepper>(&self, st: &S) -> bool {
-        self.watch.iter().all(|c| match *c {
-            Condition::AtLeast { node, p_pa } => st.enclosure(node).is_some_and(|(_, hi)| hi < p_pa),
-            Condition::AtMost { node, p_pa } => st.enclosure(node).is_some_and(|(lo, _)| lo > p_pa),
-            Condition::DiffAtMost { a, b, dp_pa } => match (st.enclosure(a), st.enclosure(b)) {
-                (Some((lo_a, _)), Some((_, hi_b))) => lo_a - hi_b > dp_pa,
-                _ => false,
-            },
-        })
+        self.watch.iter().all(|c| cannot_hold(c, st))
+    }
+}
+
+/// Whether `c` holds nowhere in the last step of `st`, by its enclosures ([`Quiet::clear_over`]
+/// says why this is exact).
+#[inline(always)]
+fn cannot_hold<S: Stepper>(c: &Condition, st: &S) -> bool {
+    match *c {
+        Condition::AtLeast { node, p_pa } => st.enclosure(node).is_some_and(|(_, hi)| hi < p_pa),
+        Condition::AtMost { node, p_pa } => st.enclosure(node).is_some_and(|(lo, _)| lo > p_pa),
+        Condition::DiffAtMost { a, b, dp_pa } => match (st.enclosure(a), st.enclosure(b)) {
+            (Some((lo_a, _)), Some((_, hi_b))) => lo_a - hi_b > dp_pa,
+            _ => false,
+        },
     }
 }
 
