@@ -556,9 +556,11 @@ pub fn rates(
     out: Rates<'_>,
 ) -> Result<f64, ModelError> {
     match ws.prep.n {
-        n if n < 4 => rates_on_stack::<4>(net, t_s, p, drive, ws, out),
-        n if n < 8 => rates_on_stack::<8>(net, t_s, p, drive, ws, out),
-        n if n < 16 => rates_on_stack::<16>(net, t_s, p, drive, ws, out),
+        // The smallest shipped networks' size as a constant: their node loops unroll.
+        3 => rates_on_stack::<4>(3, net, t_s, p, drive, ws, out),
+        n if n < 4 => rates_on_stack::<4>(n, net, t_s, p, drive, ws, out),
+        n if n < 8 => rates_on_stack::<8>(n, net, t_s, p, drive, ws, out),
+        n if n < 16 => rates_on_stack::<16>(n, net, t_s, p, drive, ws, out),
         _ => {
             pressure_rates(net, t_s, p, drive, ws, out.dpdt)?;
             out.from_atmosphere.copy_from_slice(&ws.from_atmosphere);
@@ -569,9 +571,11 @@ pub fn rates(
     }
 }
 
-/// [`rates`] with the per-node scratch in arrays of `N > n` slots (the atmosphere's too).
+/// [`rates`] with the per-node scratch in arrays of `N > n` slots (the atmosphere's too), for
+/// the network's `n` nodes.
 #[inline(always)]
 fn rates_on_stack<const N: usize>(
+    n: usize,
     net: &Network,
     t_s: f64,
     p: &[f64],
@@ -591,7 +595,7 @@ fn rates_on_stack<const N: usize>(
         out_of_domain_passage,
         ..
     } = ws;
-    let (n, p_atm) = (prep.n, prep.p_atm);
+    let p_atm = prep.p_atm;
     let p = &p[..n];
     let (from_atm, to_atm) = (&mut out.from_atmosphere[..n], &mut out.to_atmosphere[..n]);
     let mut pe = [0.0; N];
