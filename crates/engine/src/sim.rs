@@ -7,7 +7,9 @@
 //!   commands change. There the step is truncated and the integrator restarted. A sample at
 //!   which the controller could not act (no watched condition holds, its next deadline is
 //!   ahead) is not passed to it (`Quiet` in this file): the same run, without 95 % of the
-//!   updates.
+//!   updates. Where the dense output's bounds show that no watched condition can hold in a
+//!   step ([`Stepper::enclosure`]), its samples before the deadline are not even
+//!   interpolated.
 //! - [`Mode::EventLocated`]: the controller acts at the exact time a watched condition becomes
 //!   true, located on the dense output to [`EVENT_TIME_TOL_S`].
 //!
@@ -367,7 +369,8 @@ pub(crate) struct Run<'a, C, S> {
 /// …` inside the current step (before its end), kept for a lean record at the control's rate:
 /// the same step's interpolant at the same time, so the same bits, without interpolating
 /// again. Emptied at every step and restart (the record of a sample on a step's end, or at a
-/// restart, comes from the next step, as without it).
+/// restart, comes from the next step, as without it). Samples the control passes over leave
+/// a gap, after which the kept run starts afresh.
 #[derive(Default)]
 pub(crate) struct Seen {
     k0: u64,
@@ -898,10 +901,26 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             // A record that begins inside this step interpolates its first samples itself.
             let stash = keep && self.recording;
             let mut restarted = false;
+            // Samples where the controller is sure to be quiet are passed over, not
+            // interpolated; a lean record interpolates those it does not find in `seen`
+            // itself (the same interpolant at the same time).
+            let mut clear = quiet.clear_over(&self.stepper);
             loop {
-                let tk = k as f64 / rate_hz;
+                let mut tk = k as f64 / rate_hz;
                 if tk > t1 {
                     break;
+                }
+                if clear && tk < quiet.until_s {
+                    let until = quiet.until_s;
+                    let due = |j: u64| {
+                        let t = j as f64 / rate_hz;
+                        t <= t1 && t < until
+                    };
+                    k = first_failing_near(k, (t1.min(until) * rate_hz) as u64, due);
+                    tk = k as f64 / rate_hz;
+                    if tk > t1 {
+                        break;
+                    }
                 }
                 // The controller reads the pressures only; the whole state is interpolated
                 // where the method restarts from it.
@@ -924,6 +943,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                     restarted = true;
                     break;
                 }
+                clear = quiet.clear_over(&self.stepper);
             }
             if !restarted {
                 self.record_until(t1, false)?;
@@ -951,7 +971,9 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             // so that a threshold crossed and re-crossed within one step is not missed.
             let mut first: Option<f64> = None;
             for c in &watch {
-                if c.margin(&p_start) >= 0.0 {
+                // A condition that holds nowhere in the step has no crossing in it: the scan
+                // below would find none.
+                if c.margin(&p_start) >= 0.0 || cannot_hold(c, &self.stepper) {
                     continue;
                 }
                 let (mut a, mut ga) = (t0, c.margin(&p_start));
@@ -1028,6 +1050,18 @@ fn first_failing(from: u64, holds: impl Fn(u64) -> bool) -> u64 {
         }
     }
     hi
+}
+
+/// [`first_failing`] from a `guess` near the answer: two tests where the guess is right (the
+/// one before holds, it fails), the galloping search from the guess or from `from` where
+/// not. The same answer for any guess. (A plain walk from the guess was turned into a
+/// 16-wide vector loop, ten times the two tests.)
+fn first_failing_near(from: u64, guess: u64, holds: impl Fn(u64) -> bool) -> u64 {
+    let k = guess.max(from);
+    if k > from && !holds(k - 1) {
+        return first_failing(from, holds);
+    }
+    first_failing(k, holds)
 }
 
 /// The samples of a [`TraceColumns::Indicators`] record from `next_out` on while `due` (at
@@ -1174,6 +1208,31 @@ impl Quiet {
     fn holds(&self, t: f64, p: &[f64]) -> bool {
         t < self.until_s && !self.watch.iter().any(|c| c.holds(p))
     }
+
+    /// Whether no watched condition can hold anywhere in the last step of `st`, by its
+    /// [`Stepper::enclosure`]s of the pressures: then [`holds`](Self::holds) is true at every
+    /// sample of the step before `until_s`, and those samples need not be interpolated.
+    /// Exact: a bound shows a condition false at every value the interpolation can give,
+    /// and `margin`'s subtraction has the sign of the exact difference (for `DiffAtMost`,
+    /// `fl(p_a − p_b)` is at least `fl(lo_a − hi_b)`, rounding being monotone). A NaN bound
+    /// compares false and holds nothing out.
+    fn clear_over<S: Stepper>(&self, st: &S) -> bool {
+        self.watch.iter().all(|c| cannot_hold(c, st))
+    }
+}
+
+/// Whether `c` holds nowhere in the last step of `st`, by its enclosures ([`Quiet::clear_over`]
+/// says why this is exact).
+#[inline(always)]
+fn cannot_hold<S: Stepper>(c: &Condition, st: &S) -> bool {
+    match *c {
+        Condition::AtLeast { node, p_pa } => st.enclosure(node).is_some_and(|(_, hi)| hi < p_pa),
+        Condition::AtMost { node, p_pa } => st.enclosure(node).is_some_and(|(lo, _)| lo > p_pa),
+        Condition::DiffAtMost { a, b, dp_pa } => match (st.enclosure(a), st.enclosure(b)) {
+            (Some((lo_a, _)), Some((_, hi_b))) => lo_a - hi_b > dp_pa,
+            _ => false,
+        },
+    }
 }
 
 /// Illinois (modified regula falsi) on the dense output: the crossing of `c` in `(a, b]`,
@@ -1227,6 +1286,27 @@ mod tests {
                     k += 1;
                 }
                 assert_eq!(first_failing(from, holds), k, "from {from}, end {end}");
+            }
+        }
+    }
+
+    /// From any guess, near or not, the search from a guess stops where the loop does.
+    #[test]
+    fn the_first_failing_sample_from_a_guess_is_the_loops() {
+        for from in [0u64, 1, 7, 20_000] {
+            for end in [0u64, 1, 2, 3, 5, 8, 100, 20_003] {
+                let holds = |k: u64| k < end && (k as f64 / 1000.0) < 20.0015;
+                let mut k = from;
+                while holds(k) {
+                    k += 1;
+                }
+                for guess in [0, from, k.saturating_sub(2), k.saturating_sub(1), k, k + 1, k + 3] {
+                    assert_eq!(
+                        first_failing_near(from, guess, holds),
+                        k,
+                        "from {from}, end {end}, guess {guess}"
+                    );
+                }
             }
         }
     }

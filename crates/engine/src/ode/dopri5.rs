@@ -1,4 +1,6 @@
-use super::{ERR_FLOOR, OdeSystem, StepControl, StepError, Stepper, Tolerances, Work, adapt, error_norm, initial_step};
+use super::{
+    ERR_FLOOR, OdeSystem, StepControl, StepError, Stepper, Tolerances, Work, adapt, error_norm_of, initial_step,
+};
 
 // Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, Table II.5.2).
 const C2: f64 = 1.0 / 5.0;
@@ -59,15 +61,105 @@ pub struct Dopri5 {
     t_prev: f64,
     h: f64,
     y: Vec<f64>,
+    /// `k[0]` is the slope at `(t, y)` (first same as last), which the attempts read; they
+    /// write `k[1..]`.
     k: [Vec<f64>; 7],
     ytmp: Vec<f64>,
     ynew: Vec<f64>,
     err: Vec<f64>,
-    /// Dense-output coefficients, the five of each component together (one bounds check and
-    /// one cache line per component interpolated).
+    /// Dense-output coefficients of the controlled components (the pressures), the five of
+    /// each together (one bounds check and one cache line per component interpolated).
     rcont: Vec<[f64; 5]>,
+    /// Components with coefficients in `rcont`: the rest (quadratures, read only where the
+    /// method restarts) are formed on demand from the last step's own values below, which
+    /// no attempt writes, so they stay the last step's after a failed one too.
+    m: usize,
+    /// Size of the last step, start state and slope, and its stages 3 to 6.
+    h_step: f64,
+    y_prev: Vec<f64>,
+    f_prev: Vec<f64>,
+    stages: [Vec<f64>; 4],
     work: Work,
     err_prev: f64,
+}
+
+/// One inner stage's state, `out[i] = y[i] + h·(0 + Σⱼ a[j]·k[j][i])` with the terms in the
+/// tableau's order. A function of its own so that `out` is known not to overlap the slopes:
+/// the loops over a few pressures then carry no run-time overlap checks.
+#[inline(always)]
+fn stage<const J: usize>(out: &mut [f64], y: &[f64], h: f64, a: [f64; J], k: [&[f64]; J]) {
+    // The small networks' sizes as constants: the loop unrolls to straight code (a loop of
+    // three became a two-wide vector step, a scalar one and their set-up).
+    match out.len() {
+        3 => stage_of(3, out, y, h, a, k),
+        4 => stage_of(4, out, y, h, a, k),
+        len => stage_of(len, out, y, h, a, k),
+    }
+}
+
+#[inline(always)]
+fn stage_of<const J: usize>(len: usize, out: &mut [f64], y: &[f64], h: f64, a: [f64; J], k: [&[f64]; J]) {
+    let out = &mut out[..len];
+    let y = &y[..len];
+    for kj in &k {
+        // Once, so that the loop carries no bounds checks.
+        assert!(kj.len() >= len);
+    }
+    for i in 0..len {
+        let mut sum = 0.0;
+        for j in 0..J {
+            sum += a[j] * k[j][i];
+        }
+        out[i] = y[i] + h * sum;
+    }
+}
+
+/// The embedded error estimate of the `m` controlled components into `err`, and its norm.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn error_of<S: OdeSystem>(
+    m: usize,
+    sys: &S,
+    rtol: f64,
+    h: f64,
+    y: &[f64],
+    ynew: &[f64],
+    k: [&[f64]; 6],
+    err: &mut [f64],
+) -> f64 {
+    let err = &mut err[..m];
+    let [k0, k2, k3, k4, k5, k6] = k;
+    let (k0, k2, k3, k4, k5, k6) = (&k0[..m], &k2[..m], &k3[..m], &k4[..m], &k5[..m], &k6[..m]);
+    for i in 0..m {
+        err[i] = h * (E1 * k0[i] + E3 * k2[i] + E4 * k3[i] + E5 * k4[i] + E6 * k5[i] + E7 * k6[i]);
+    }
+    error_norm_of(m, sys, rtol, y, ynew, err)
+}
+
+/// The dense-output coefficients of the `m` controlled components of the step from `y` to
+/// `ynew` (Hairer's DOPRI5 `contd5`).
+#[inline(always)]
+fn dense_coefficients(m: usize, h: f64, y: &[f64], ynew: &[f64], k: [&Vec<f64>; 6], rcont: &mut [[f64; 5]]) {
+    let (y, ynew, rcont) = (&y[..m], &ynew[..m], &mut rcont[..m]);
+    let [k0, k2, k3, k4, k5, k6] = k;
+    let (k0, k2, k3, k4, k5, k6) = (&k0[..m], &k2[..m], &k3[..m], &k4[..m], &k5[..m], &k6[..m]);
+    for i in 0..m {
+        let dy = ynew[i] - y[i];
+        let bspl = h * k0[i] - dy;
+        rcont[i] = [
+            y[i],
+            dy,
+            bspl,
+            dy - h * k6[i] - bspl,
+            h * (D1 * k0[i] + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6[i]),
+        ];
+    }
+}
+
+/// The continuous extension at `s` (with `s1 = 1 − s`) from a component's coefficients.
+#[inline(always)]
+fn dense(r: &[f64; 5], s: f64, s1: f64) -> f64 {
+    r[0] + s * (r[1] + s1 * (r[2] + s * (r[3] + s1 * r[4])))
 }
 
 impl Dopri5 {
@@ -84,6 +176,11 @@ impl Dopri5 {
             ynew: v(),
             err: v(),
             rcont: vec![[0.0; 5]; n],
+            m: n,
+            h_step: 0.0,
+            y_prev: v(),
+            f_prev: v(),
+            stages: [v(), v(), v(), v()],
             work: Work::default(),
             err_prev: ERR_FLOOR,
         }
@@ -92,36 +189,29 @@ impl Dopri5 {
     /// Attempts a step of size `h`; returns the error norm. Every vector is cut to the state's
     /// length once, so the loops run without bounds checks; each stage sums its terms in the
     /// tableau's order from `0.0`, the same operations as a sum over the stage's coefficients.
+    /// The inner stages' states are formed only for the components the right-hand side reads
+    /// ([`OdeSystem::coupled`]); the new state for all.
     fn attempt<S: OdeSystem>(&mut self, sys: &mut S, h: f64) -> Result<f64, S::Error> {
         let t = self.t;
         let n = self.y.len();
+        let c = sys.coupled().min(n);
         let [k0, k1, k2, k3, k4, k5, k6] = &mut self.k;
         let y = &self.y[..n];
         let ytmp = &mut self.ytmp[..n];
         let k0 = &k0[..n];
-        for i in 0..n {
-            ytmp[i] = y[i] + h * (0.0 + A21 * k0[i]);
-        }
+        stage(&mut ytmp[..c], y, h, [A21], [k0]);
         sys.rhs(t + C2 * h, ytmp, k1)?;
         let k1 = &k1[..n];
-        for i in 0..n {
-            ytmp[i] = y[i] + h * (0.0 + A31 * k0[i] + A32 * k1[i]);
-        }
+        stage(&mut ytmp[..c], y, h, [A31, A32], [k0, k1]);
         sys.rhs(t + C3 * h, ytmp, k2)?;
         let k2 = &k2[..n];
-        for i in 0..n {
-            ytmp[i] = y[i] + h * (0.0 + A41 * k0[i] + A42 * k1[i] + A43 * k2[i]);
-        }
+        stage(&mut ytmp[..c], y, h, [A41, A42, A43], [k0, k1, k2]);
         sys.rhs(t + C4 * h, ytmp, k3)?;
         let k3 = &k3[..n];
-        for i in 0..n {
-            ytmp[i] = y[i] + h * (0.0 + A51 * k0[i] + A52 * k1[i] + A53 * k2[i] + A54 * k3[i]);
-        }
+        stage(&mut ytmp[..c], y, h, [A51, A52, A53, A54], [k0, k1, k2, k3]);
         sys.rhs(t + C5 * h, ytmp, k4)?;
         let k4 = &k4[..n];
-        for i in 0..n {
-            ytmp[i] = y[i] + h * (0.0 + A61 * k0[i] + A62 * k1[i] + A63 * k2[i] + A64 * k3[i] + A65 * k4[i]);
-        }
+        stage(&mut ytmp[..c], y, h, [A61, A62, A63, A64, A65], [k0, k1, k2, k3, k4]);
         sys.rhs(t + h, ytmp, k5)?;
         let k5 = &k5[..n];
         let ynew = &mut self.ynew[..n];
@@ -133,11 +223,36 @@ impl Dopri5 {
         let k6 = &k6[..n];
         // Only the components the norm reads: the quadratures have no error estimate.
         let m = sys.controlled().min(n);
-        let err = &mut self.err[..m];
-        for i in 0..m {
-            err[i] = h * (E1 * k0[i] + E3 * k2[i] + E4 * k3[i] + E5 * k4[i] + E6 * k5[i] + E7 * k6[i]);
-        }
-        Ok(error_norm(sys, self.tol.rtol, y, ynew, err))
+        let (rtol, err, k) = (self.tol.rtol, &mut self.err[..], [k0, k2, k3, k4, k5, k6]);
+        // The small networks' sizes as constants, as in `stage`.
+        Ok(match m {
+            3 => error_of(3, sys, rtol, h, y, ynew, k, err),
+            4 => error_of(4, sys, rtol, h, y, ynew, k, err),
+            m => error_of(m, sys, rtol, h, y, ynew, k, err),
+        })
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn cold_coefficients(&self, i: usize) -> [f64; 5] {
+        self.coefficients(i)
+    }
+
+    /// The dense-output coefficients of component `i ≥ m` of the last step: what `step`
+    /// forms for the controlled components, by the same operations.
+    fn coefficients(&self, i: usize) -> [f64; 5] {
+        let h = self.h_step;
+        let (y0, y1, k0, k6) = (self.y_prev[i], self.y[i], self.f_prev[i], self.k[0][i]);
+        let [k2, k3, k4, k5] = &self.stages;
+        let dy = y1 - y0;
+        let bspl = h * k0 - dy;
+        [
+            y0,
+            dy,
+            bspl,
+            dy - h * k6 - bspl,
+            h * (D1 * k0 + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6),
+        ]
     }
 }
 
@@ -160,10 +275,7 @@ impl Stepper for Dopri5 {
         } else {
             guess
         };
-        // Dense output of a zero-length "step" is the state itself.
-        for (r, &yi) in self.rcont.iter_mut().zip(y) {
-            *r = [yi, 0.0, 0.0, 0.0, 0.0];
-        }
+        // The dense output of a zero-length "step" is the state itself (`t_prev = t`).
         Ok(())
     }
 
@@ -176,24 +288,29 @@ impl Stepper for Dopri5 {
         self.err_prev = err_prev;
         let h = acc.h;
         let n = self.y.len();
-        let (y, ynew, rcont) = (&self.y[..n], &self.ynew[..n], &mut self.rcont[..n]);
+        let m = sys.controlled().min(n);
         let [k0, _, k2, k3, k4, k5, k6] = &self.k;
-        let (k0, k2, k3, k4, k5, k6) = (&k0[..n], &k2[..n], &k3[..n], &k4[..n], &k5[..n], &k6[..n]);
-        for i in 0..n {
-            let dy = ynew[i] - y[i];
-            let bspl = h * k0[i] - dy;
-            rcont[i] = [
-                y[i],
-                dy,
-                bspl,
-                dy - h * k6[i] - bspl,
-                h * (D1 * k0[i] + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6[i]),
-            ];
+        let (y, ynew, rcont, k) = (&self.y, &self.ynew, &mut self.rcont, [k0, k2, k3, k4, k5, k6]);
+        // The small networks' sizes as constants, as in `stage`.
+        match m {
+            3 => dense_coefficients(3, h, y, ynew, k, rcont),
+            4 => dense_coefficients(4, h, y, ynew, k, rcont),
+            m => dense_coefficients(m, h, y, ynew, k, rcont),
         }
+        self.m = m;
+        self.h_step = h;
         self.t_prev = t;
         self.t = if acc.clamped { t_max } else { t + h };
+        // The step's start, end and stages become the dense output's; the end's slope the
+        // next step's first (FSAL). Buffers change places, no value is copied.
+        std::mem::swap(&mut self.y_prev, &mut self.y);
         std::mem::swap(&mut self.y, &mut self.ynew);
-        self.k.swap(0, 6); // FSAL
+        let [k0, _, k2, k3, k4, k5, k6] = &mut self.k;
+        std::mem::swap(&mut self.f_prev, k0);
+        std::mem::swap(k0, k6);
+        for (d, k) in self.stages.iter_mut().zip([k2, k3, k4, k5]) {
+            std::mem::swap(d, k);
+        }
         self.work.steps += 1;
         self.work.rejected += acc.rejected;
         self.h = acc.next_h;
@@ -208,6 +325,7 @@ impl Stepper for Dopri5 {
         &self.y
     }
 
+    #[inline]
     fn interpolate(&self, t: f64, out: &mut [f64]) {
         let h = self.t - self.t_prev;
         if h <= 0.0 {
@@ -216,12 +334,215 @@ impl Stepper for Dopri5 {
         }
         let s = ((t - self.t_prev) / h).clamp(0.0, 1.0);
         let s1 = 1.0 - s;
-        for (o, r) in out.iter_mut().zip(&self.rcont) {
-            *o = r[0] + s * (r[1] + s1 * (r[2] + s * (r[3] + s1 * r[4])));
+        let m = self.m.min(out.len());
+        let (head, rest) = out.split_at_mut(m);
+        for (o, r) in head.iter_mut().zip(&self.rcont[..m]) {
+            *o = dense(r, s, s1);
         }
+        for (i, o) in (m..).zip(rest) {
+            *o = dense(&self.coefficients(i), s, s1);
+        }
+    }
+
+    /// `r₀ ± (|r₁| + |r₂| + |r₃| + |r₄|)`: with `s` and `1 − s` in `[0, 1]` (the clamp) each
+    /// Horner term is at most its coefficient's magnitude. The rounding of the evaluation's
+    /// eight operations is below `8u·(|r₀| + b)`, `u = 2⁻⁵³`; the bounds are widened by
+    /// `1e-9·(|r₀| + b)`, far more, which absorbs their own rounding too. A NaN or an
+    /// infinity gives NaN or infinite bounds, which hold nothing out.
+    #[inline(always)]
+    fn enclosure(&self, i: usize) -> Option<(f64, f64)> {
+        if self.t - self.t_prev <= 0.0 {
+            // `interpolate` copies the state.
+            let y = self.y[i];
+            return Some((y, y));
+        }
+        let quadrature;
+        let r = match self.rcont[..self.m].get(i) {
+            Some(r) => r,
+            None => {
+                // Not for sampled control, whose conditions read pressures.
+                quadrature = self.cold_coefficients(i);
+                &quadrature
+            }
+        };
+        let b = r[1].abs() + r[2].abs() + r[3].abs() + r[4].abs();
+        let slack = 1e-9 * (r[0].abs() + b);
+        Some((r[0] - b - slack, r[0] + b + slack))
     }
 
     fn work(&self) -> Work {
         self.work
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Pressure-like components (large value, fast swings) and a quadrature, so the
+    /// continuous extension bends within a step.
+    struct Swing {
+        /// Evaluations fail from this time on.
+        fail_from_s: f64,
+    }
+
+    /// [`Swing`], saying that its right-hand side reads the pressures only (it does).
+    struct CoupledSwing(Swing);
+
+    impl OdeSystem for CoupledSwing {
+        type Error = ();
+        fn dim(&self) -> usize {
+            self.0.dim()
+        }
+        fn controlled(&self) -> usize {
+            self.0.controlled()
+        }
+        fn coupled(&self) -> usize {
+            2
+        }
+        fn atol(&self, i: usize) -> f64 {
+            self.0.atol(i)
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), ()> {
+            assert!(y[2].is_finite(), "the quadrature's slot holds a number (not read)");
+            self.0.rhs(t, y, dy)
+        }
+    }
+
+    impl OdeSystem for Swing {
+        type Error = ();
+        fn dim(&self) -> usize {
+            3
+        }
+        fn controlled(&self) -> usize {
+            2
+        }
+        fn atol(&self, _: usize) -> f64 {
+            1.0
+        }
+        fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), ()> {
+            if t >= self.fail_from_s {
+                // A wild stage first, as a failing model leaves its outputs.
+                dy.fill(1e30);
+                return Err(());
+            }
+            // A jump in the slope now and then, where steps are rejected.
+            let jump = if (3.0 * t).sin() > 0.0 { 3e5 } else { -3e5 };
+            dy[0] = 4e5 * (9.0 * t).cos() - 0.5 * (y[0] - 1e5) + jump;
+            dy[1] = -3e4 * (y[1] - 2e5) * 1e-4 + 2e5 * (23.0 * t).sin();
+            dy[2] = y[0] * 1e-5;
+            Ok(())
+        }
+    }
+
+    /// Every interpolated value of every step, ends included, lies in the step's enclosure,
+    /// and the enclosure is within a factor of the step's own swing (Horner's terms cancel, the
+    /// bound adds their magnitudes; a useless bound would be far wider).
+    #[test]
+    fn the_enclosure_holds_every_interpolated_value() {
+        let tol = Tolerances {
+            rtol: 1e-6,
+            h_max_s: 0.05,
+            h_min_s: 1e-12,
+        };
+        let mut st = Dopri5::new(3, tol);
+        let mut sys = Swing {
+            fail_from_s: f64::INFINITY,
+        };
+        st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        // Right after a reset: the state itself.
+        for i in 0..3 {
+            assert_eq!(st.enclosure(i), Some((st.y()[i], st.y()[i])));
+        }
+        let mut out = [0.0; 3];
+        for _ in 0..200 {
+            let t0 = st.t();
+            let y0 = st.y().to_vec();
+            let t1 = st.step(&mut sys, 2.0).unwrap();
+            for i in 0..3 {
+                let (lo, hi) = st.enclosure(i).unwrap();
+                let (mut least, mut most) = (f64::INFINITY, f64::NEG_INFINITY);
+                for j in 0..=1000 {
+                    let t = t0 + (t1 - t0) * j as f64 / 1000.0;
+                    st.interpolate(t, &mut out);
+                    assert!(
+                        lo <= out[i] && out[i] <= hi,
+                        "{i} at {t}: {} outside [{lo}, {hi}]",
+                        out[i]
+                    );
+                    (least, most) = (least.min(out[i]), most.max(out[i]));
+                }
+                let swing = (most - least).max((st.y()[i] - y0[i]).abs());
+                assert!(
+                    hi - lo <= 20.0 * swing + 1e-6 * y0[i].abs(),
+                    "{i}: [{lo}, {hi}] for a swing of {swing}"
+                );
+            }
+        }
+    }
+
+    /// The whole state's continuous extension (the quadratures formed on demand from the
+    /// step's kept values) is the last accepted step's, the same bits, after a step that
+    /// failed: the attempts write none of what it reads.
+    #[test]
+    fn a_failed_step_leaves_the_last_steps_dense_output() {
+        let tol = Tolerances {
+            rtol: 1e-6,
+            h_max_s: 0.05,
+            h_min_s: 1e-3,
+        };
+        let mut st = Dopri5::new(3, tol);
+        let mut sys = Swing {
+            fail_from_s: f64::INFINITY,
+        };
+        st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        for _ in 0..5 {
+            st.step(&mut sys, 2.0).unwrap();
+        }
+        let (t0, t1) = (st.t_prev, st.t());
+        let at = |st: &Dopri5| {
+            (0..=20)
+                .map(|j| {
+                    let mut out = [0.0; 3];
+                    st.interpolate(t0 + (t1 - t0) * j as f64 / 20.0, &mut out);
+                    out.map(f64::to_bits)
+                })
+                .collect::<Vec<_>>()
+        };
+        let before = at(&st);
+        let end = st.y().to_vec();
+        assert!(before[0][2] != before[20][2], "the quadrature moves within the step");
+        sys.fail_from_s = t1;
+        assert!(st.step(&mut sys, 2.0).is_err());
+        assert_eq!(at(&st), before);
+        assert_eq!(st.y(), &end[..]);
+    }
+
+    /// Forming the inner stages for the coupled components only leaves every step, state,
+    /// rejection and interpolated value as they were.
+    #[test]
+    fn stages_of_the_coupled_components_only_change_no_bit() {
+        let tol = Tolerances::default();
+        let (mut a, mut b) = (Dopri5::new(3, tol), Dopri5::new(3, tol));
+        let mut all = Swing {
+            fail_from_s: f64::INFINITY,
+        };
+        let mut coupled = CoupledSwing(Swing {
+            fail_from_s: f64::INFINITY,
+        });
+        a.reset(&mut all, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        b.reset(&mut coupled, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        let (mut oa, mut ob) = ([0.0; 3], [0.0; 3]);
+        while a.t() < 3.0 {
+            let ta = a.step(&mut all, 3.0).unwrap();
+            assert_eq!(ta.to_bits(), b.step(&mut coupled, 3.0).unwrap().to_bits());
+            assert_eq!(a.y(), b.y());
+            let t = 0.5 * (a.t_prev + ta);
+            a.interpolate(t, &mut oa);
+            b.interpolate(t, &mut ob);
+            assert_eq!(oa.map(f64::to_bits), ob.map(f64::to_bits));
+        }
+        assert_eq!(a.work(), b.work());
+        assert!(a.work().rejected > 0, "the run exercises rejections too");
     }
 }

@@ -23,6 +23,11 @@ pub trait OdeSystem {
     fn controlled(&self) -> usize {
         self.dim()
     }
+    /// Leading components that [`rhs`](Self::rhs) reads: the others (quadratures) enter no
+    /// right-hand side, so a method need not form them at its inner stages.
+    fn coupled(&self) -> usize {
+        self.dim()
+    }
     /// Absolute tolerance of component `i`.
     fn atol(&self, i: usize) -> f64;
     fn rhs(&mut self, t: f64, y: &[f64], dy: &mut [f64]) -> Result<(), Self::Error>;
@@ -80,13 +85,26 @@ pub trait Stepper {
     /// State at `t` within the last step, from the continuous extension: its `out.len()`
     /// leading components (a caller that reads only the pressures interpolates only those).
     fn interpolate(&self, t: f64, out: &mut [f64]);
+    /// Bounds `(lo, hi)` on component `i` of the continuous extension over the last step:
+    /// every value [`interpolate`](Self::interpolate) gives for it, at any time, lies in
+    /// them (rounding included). `None` where the method gives none. Sampled control reads
+    /// them to pass over the samples of a step where no watched condition can hold.
+    fn enclosure(&self, _i: usize) -> Option<(f64, f64)> {
+        None
+    }
     fn work(&self) -> Work;
 }
 
 /// Weighted RMS norm of an error estimate (Hairer, Nørsett & Wanner, II.4).
 #[inline]
 pub(crate) fn error_norm<S: OdeSystem>(sys: &S, rtol: f64, y0: &[f64], y1: &[f64], err: &[f64]) -> f64 {
-    let m = sys.controlled();
+    error_norm_of(sys.controlled(), sys, rtol, y0, y1, err)
+}
+
+/// [`error_norm`] over the `m` leading components (`sys.controlled()`), for a caller that
+/// knows `m` as a constant.
+#[inline(always)]
+pub(crate) fn error_norm_of<S: OdeSystem>(m: usize, sys: &S, rtol: f64, y0: &[f64], y1: &[f64], err: &[f64]) -> f64 {
     let (y0, y1, err) = (&y0[..m], &y1[..m], &err[..m]);
     let mut acc = 0.0;
     for i in 0..m {
