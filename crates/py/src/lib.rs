@@ -483,7 +483,7 @@ impl PySystem {
         max_runs: usize,
         row: &str,
     ) -> PyResult<String> {
-        let content: airloop_lab::RowContent = row.parse().map_err(|e: String| field_error(py, "row", &e))?;
+        let content = parse_row(py, row)?;
         let wp = WorkingPoint::read(py, &self.sys, None, p_low, None, duration, events)?;
         let mut exps = self.sweep_experiments(py, p_high, dp, mechanisms, &wp, max_runs)?;
         for e in &mut exps {
@@ -1156,13 +1156,24 @@ fn analyze_columns(
     no_panic(|| analyze_log(py, log, valve_power_w, pump_power_w, window_s))?
 }
 
-/// The names of the embedded systems, the default first.
 /// The result row's fields in the contract's order (`airloop_lab::ResultRow::FIELDS`).
 #[pyfunction]
 fn row_fields() -> Vec<&'static str> {
     airloop_lab::ResultRow::FIELDS.to_vec()
 }
 
+/// `row` as a sweep takes it (`full` or `core`, `airloop_lab::RowContent`), by its canonical
+/// name; a `ConfigError` on `row` otherwise.
+#[pyfunction]
+fn row_content(py: Python<'_>, row: &str) -> PyResult<&'static str> {
+    parse_row(py, row).map(airloop_lab::RowContent::as_str)
+}
+
+fn parse_row(py: Python<'_>, row: &str) -> PyResult<airloop_lab::RowContent> {
+    row.parse().map_err(|e: String| field_error(py, "row", &e))
+}
+
+/// The names of the embedded systems, the default first.
 #[pyfunction]
 fn embedded() -> Vec<&'static str> {
     airloop_config::embedded().iter().map(|(n, _)| *n).collect()
@@ -1177,6 +1188,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyCosim>()?;
     m.add_function(wrap_pyfunction!(embedded, m)?)?;
     m.add_function(wrap_pyfunction!(row_fields, m)?)?;
+    m.add_function(wrap_pyfunction!(row_content, m)?)?;
     m.add_function(wrap_pyfunction!(gauge_pa, m)?)?;
     m.add_function(wrap_pyfunction!(analyze_path, m)?)?;
     m.add_function(wrap_pyfunction!(analyze_columns, m)?)?;

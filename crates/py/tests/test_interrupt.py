@@ -10,8 +10,9 @@ import pytest
 
 import airloop
 
-# 20,000 s of simulated time: several seconds of CPU, far longer than the 0.3 s before the signal.
-LONG = "20000 s"
+# 300,000 s of simulated time: about 10 s of CPU at 2 ms per 60 s, far longer than the 0.3 s
+# before the signal however fast the engine gets (20,000 s became 0.7 s).
+LONG = "300000 s"
 
 
 def _interrupt_after(seconds):

@@ -96,6 +96,10 @@ def test_a_core_sweep_is_the_full_one_less_the_exergy_and_figure_s1_fields(bello
     with pytest.raises(airloop.ConfigError) as e:
         bellows.sweep(p_high=["60 kPa"], row="lean")
     assert e.value.path == "row" and "'lean'" in str(e.value) and "core" in str(e.value)
+    # Refused before any work is handed out, also on the way to a cluster.
+    with pytest.raises(airloop.ConfigError) as e:
+        bellows.sweep(p_high=["60 kPa"], row="lean", client=object())
+    assert e.value.path == "row"
 
 
 def test_a_sweep_too_large_is_refused_before_it_starts(bellows):
@@ -170,12 +174,15 @@ def test_to_polars_where_installed(bellows):
 def test_ctrl_c_interrupts_a_long_sweep(bellows):
     import _thread
 
-    # ~200 runs of 60 s: tens of seconds on two cores. A simulated Ctrl-C after 0.5 s must
-    # end it within the runs already started.
+    # 200 runs of 2000 s: about 30 s of CPU at 5 ms per 60 s, so the sweep cannot end before
+    # the simulated Ctrl-C at 0.5 s however fast the engine gets; it must end within the runs
+    # already started.
     timer = threading.Timer(0.5, _thread.interrupt_main)
     timer.start()
     t0 = time.monotonic()
-    with pytest.raises(KeyboardInterrupt):
-        bellows.sweep(p_high=[f"{50 + i * 0.25} kPa" for i in range(200)], mechanisms=["dido"])
-    assert time.monotonic() - t0 < 5.0
-    timer.cancel()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            bellows.sweep(p_high=[f"{50 + i * 0.25} kPa" for i in range(200)], mechanisms=["dido"], duration="2000 s")
+        assert time.monotonic() - t0 < 5.0
+    finally:
+        timer.cancel()

@@ -664,6 +664,8 @@ class System:
         """
         ms = None if mechanisms is None else [str(m) for m in mechanisms]
         if client is not None:
+            # A bad row is refused here, not on every worker after the tasks are sent.
+            row = _core.row_content(str(row))
             points = self._s.grid(
                 None if p_high is None else list(p_high), None if dp is None else list(dp), ms, max_runs
             )

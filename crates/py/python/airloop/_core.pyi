@@ -24,6 +24,9 @@ class SimulationError(RuntimeError):
 def row_fields() -> List[str]:
     """The result row's fields in the contract's order (the CLI's --json keys)."""
 
+def row_content(row: str) -> str:
+    """``row`` of a sweep by its canonical name (full or core); ConfigError on ``row`` otherwise."""
+
 def embedded() -> List[str]:
     """The names of the embedded systems, the default first."""
 
