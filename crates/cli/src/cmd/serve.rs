@@ -2,7 +2,7 @@
 //! binary alone. The page's files are embedded at build time (`build.rs`: everything under
 //! `crates/web/www/`, and the WebAssembly package when `cargo xtask web` has built it); the
 //! same compute the wasm module runs in the browser is served as a JSON API
-//! (`airloop_web::api`, contract in WEB_API.md), which the page falls back to without the
+//! (`airloop_web::api`, contract in docs/web-api.md), which the page falls back to without the
 //! module.
 //!
 //! HTTP is tiny_http's (a small synchronous server: request parsing, keep-alive and chunked
@@ -207,7 +207,7 @@ fn asset(path: &str, body: &'static [u8]) -> Reply {
     }
 }
 
-/// The answer to `method url` with `body` (routes of WEB_API.md).
+/// The answer to `method url` with `body` (routes of docs/web-api.md).
 pub fn respond(method: &str, url: &str, body: &str) -> Reply {
     let (path, query) = url.split_once('?').unwrap_or((url, ""));
     let post = |f: &dyn Fn() -> Reply| {
@@ -238,7 +238,7 @@ pub fn respond(method: &str, url: &str, body: &str) -> Reply {
                 return get(&|| Reply::api(api::system_toml(name), 404));
             }
             if path.starts_with("/api/") {
-                return Reply::error(404, &format!("no API call {path}; see WEB_API.md"));
+                return Reply::error(404, &format!("no API call {path}; see docs/web-api.md"));
             }
             get(&|| static_file(path))
         }
