@@ -138,7 +138,9 @@ def test_the_interpreter_lock_is_released_while_simulating(bellows):
     done = threading.Event()
 
     def work():
-        bellows.run("iear", duration="120 s")
+        # 3000 s: about 90 ms at 2 ms per 60 s, many turns of the loop below however fast the
+        # engine gets (120 s became 4 ms, 29 turns).
+        bellows.run("iear", duration="3000 s")
         done.set()
 
     th = threading.Thread(target=work)
