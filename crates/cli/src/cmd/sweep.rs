@@ -47,7 +47,7 @@ pub struct SweepArgs {
     pub jobs: Option<u16>,
     /// What each row holds: `full`, every field; `core`, the paper's indicators, strokes and walk
     /// at about 60 % of the cost per run (the exergy and Figure S1 columns are then NaN)
-    #[arg(long, value_name = "full|core", default_value = "full", value_parser = parse_row)]
+    #[arg(long, value_name = "full|core", default_value = "full")]
     pub row: RowContent,
     /// Results file, by its extension: .csv, or .parquet (with the grid's identity, for `airloop merge`)
     #[arg(long, value_name = "FILE.csv|FILE.parquet", default_value = "airloop-out/sweep.csv")]
@@ -65,10 +65,6 @@ pub struct SweepArgs {
     /// [default: SLURM_ARRAY_TASK_ID/SLURM_ARRAY_TASK_COUNT when both are set]
     #[arg(long, value_name = "I/N")]
     pub shard: Option<String>,
-}
-
-fn parse_row(s: &str) -> std::result::Result<RowContent, String> {
-    s.parse()
 }
 
 /// The slice of the grid one process runs: `index` of `count`, 1-based.

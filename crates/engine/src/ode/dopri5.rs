@@ -144,16 +144,25 @@ fn dense_coefficients(m: usize, h: f64, y: &[f64], ynew: &[f64], k: [&Vec<f64>; 
     let [k0, k2, k3, k4, k5, k6] = k;
     let (k0, k2, k3, k4, k5, k6) = (&k0[..m], &k2[..m], &k3[..m], &k4[..m], &k5[..m], &k6[..m]);
     for i in 0..m {
-        let dy = ynew[i] - y[i];
-        let bspl = h * k0[i] - dy;
-        rcont[i] = [
-            y[i],
-            dy,
-            bspl,
-            dy - h * k6[i] - bspl,
-            h * (D1 * k0[i] + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6[i]),
-        ];
+        rcont[i] = contd5(h, y[i], ynew[i], [k0[i], k2[i], k3[i], k4[i], k5[i], k6[i]]);
     }
+}
+
+/// One component's dense-output coefficients of a step of size `h` from `y0` to `y1`, with
+/// the slopes `k = [k₀, k₂, k₃, k₄, k₅, k₆]` (Hairer's DOPRI5 `contd5`): the one rule, for the
+/// controlled components at each step and the quadratures where a restart reads them.
+#[inline(always)]
+fn contd5(h: f64, y0: f64, y1: f64, k: [f64; 6]) -> [f64; 5] {
+    let [k0, k2, k3, k4, k5, k6] = k;
+    let dy = y1 - y0;
+    let bspl = h * k0 - dy;
+    [
+        y0,
+        dy,
+        bspl,
+        dy - h * k6 - bspl,
+        h * (D1 * k0 + D3 * k2 + D4 * k3 + D5 * k4 + D6 * k5 + D7 * k6),
+    ]
 }
 
 /// The continuous extension at `s` (with `s1 = 1 − s`) from a component's coefficients.
@@ -241,18 +250,9 @@ impl Dopri5 {
     /// The dense-output coefficients of component `i ≥ m` of the last step: what `step`
     /// forms for the controlled components, by the same operations.
     fn coefficients(&self, i: usize) -> [f64; 5] {
-        let h = self.h_step;
-        let (y0, y1, k0, k6) = (self.y_prev[i], self.y[i], self.f_prev[i], self.k[0][i]);
         let [k2, k3, k4, k5] = &self.stages;
-        let dy = y1 - y0;
-        let bspl = h * k0 - dy;
-        [
-            y0,
-            dy,
-            bspl,
-            dy - h * k6 - bspl,
-            h * (D1 * k0 + D3 * k2[i] + D4 * k3[i] + D5 * k4[i] + D6 * k5[i] + D7 * k6),
-        ]
+        let k = [self.f_prev[i], k2[i], k3[i], k4[i], k5[i], self.k[0][i]];
+        contd5(self.h_step, self.y_prev[i], self.y[i], k)
     }
 }
 
@@ -386,6 +386,15 @@ mod tests {
         fail_from_s: f64,
     }
 
+    impl Swing {
+        /// A swing whose evaluations never fail.
+        fn smooth() -> Self {
+            Swing {
+                fail_from_s: f64::INFINITY,
+            }
+        }
+    }
+
     /// [`Swing`], saying that its right-hand side reads the pressures only (it does).
     struct CoupledSwing(Swing);
 
@@ -446,9 +455,7 @@ mod tests {
             h_min_s: 1e-12,
         };
         let mut st = Dopri5::new(3, tol);
-        let mut sys = Swing {
-            fail_from_s: f64::INFINITY,
-        };
+        let mut sys = Swing::smooth();
         st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
         // Right after a reset: the state itself.
         for i in 0..3 {
@@ -492,9 +499,7 @@ mod tests {
             h_min_s: 1e-3,
         };
         let mut st = Dopri5::new(3, tol);
-        let mut sys = Swing {
-            fail_from_s: f64::INFINITY,
-        };
+        let mut sys = Swing::smooth();
         st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
         for _ in 0..5 {
             st.step(&mut sys, 2.0).unwrap();
@@ -524,12 +529,8 @@ mod tests {
     fn stages_of_the_coupled_components_only_change_no_bit() {
         let tol = Tolerances::default();
         let (mut a, mut b) = (Dopri5::new(3, tol), Dopri5::new(3, tol));
-        let mut all = Swing {
-            fail_from_s: f64::INFINITY,
-        };
-        let mut coupled = CoupledSwing(Swing {
-            fail_from_s: f64::INFINITY,
-        });
+        let mut all = Swing::smooth();
+        let mut coupled = CoupledSwing(Swing::smooth());
         a.reset(&mut all, 0.0, &[1e5, 2e5, 0.0]).unwrap();
         b.reset(&mut coupled, 0.0, &[1e5, 2e5, 0.0]).unwrap();
         let (mut oa, mut ob) = ([0.0; 3], [0.0; 3]);
