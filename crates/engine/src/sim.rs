@@ -70,8 +70,8 @@ pub enum TraceColumns {
 }
 
 impl TraceColumns {
-    /// Whether the commands, the pump state and the valve power are held over a call and the
-    /// pressures the control interpolated are reused ([`Held`], [`Seen`]).
+    /// Whether the commands, the pump state and the valve power are held over a call
+    /// ([`Held`]) and the pressures are interpolated column by column.
     fn lean(self) -> bool {
         matches!(self, TraceColumns::Indicators | TraceColumns::Flows)
     }
@@ -361,51 +361,6 @@ pub(crate) struct Run<'a, C, S> {
     pub(crate) recording: bool,
     /// What a lean record's held columns hold since they last caught up ([`Held`]).
     pub(crate) held: Option<Held>,
-    /// The pressures sampled control interpolated in the current step ([`Seen`]).
-    pub(crate) seen: Seen,
-}
-
-/// The pressures the control of a sampled run interpolated at consecutive samples `k0, k0 + 1,
-/// …` inside the current step (before its end), kept for a lean record at the control's rate:
-/// the same step's interpolant at the same time, so the same bits, without interpolating
-/// again. Emptied at every step and restart (the record of a sample on a step's end, or at a
-/// restart, comes from the next step, as without it). Samples the control passes over leave
-/// a gap, after which the kept run starts afresh.
-#[derive(Default)]
-pub(crate) struct Seen {
-    k0: u64,
-    samples: u64,
-    p: Vec<f64>,
-}
-
-impl Seen {
-    #[inline(always)]
-    fn keep(&mut self, k: u64, p: &[f64]) {
-        if k != self.k0 + self.samples {
-            self.clear();
-            self.k0 = k;
-        }
-        // Value by value: a copy of a few values is cheaper than a call to `memcpy`.
-        for &x in p {
-            self.p.push(x);
-        }
-        self.samples += 1;
-    }
-
-    fn clear(&mut self) {
-        self.p.clear();
-        self.samples = 0;
-    }
-
-    #[inline(always)]
-    fn get(&self, k: u64, n: usize) -> Option<&[f64]> {
-        let i = k.checked_sub(self.k0)?;
-        if i >= self.samples {
-            return None;
-        }
-        let i = i as usize * n;
-        self.p.get(i..i + n)
-    }
 }
 
 /// The values a lean record ([`TraceColumns::Indicators`]) holds from sample to sample while
@@ -477,7 +432,6 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             periods: 0,
             recording: false,
             held: None,
-            seen: Seen::default(),
         }
     }
 
@@ -606,7 +560,6 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             next_out,
             rbuf,
             held,
-            seen,
             ..
         } = self;
         let tr = trace.as_mut().expect("trace exists when recording");
@@ -633,7 +586,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             }
             let due_at = |t: f64| t <= last && (inclusive || t < t_end);
             let from = tr.t_s.len();
-            let recorded = record_lean(tr, net, &*stepper, seen, plant, &mut rbuf[..n], next_out, rate, due_at);
+            let recorded = record_lean(tr, net, &*stepper, plant, &mut rbuf[..n], next_out, rate, due_at);
             if columns == TraceColumns::Flows {
                 // After the lean columns, whose first failing sample is not recorded: the
                 // samples kept are those a full record keeps.
@@ -890,20 +843,14 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
         let mut k: u64 = 1;
         let mut quiet = Quiet::default();
         quiet.refresh(&*self.ctrl, 0.0);
-        // A lean record at the control's rate takes the pressures interpolated here.
-        let keep = self.opts.trace_columns.lean() && self.opts.record_hz == Some(rate_hz);
         while self.stepper.t() < t_end && self.stall.is_none() {
             let t0 = self.stepper.t();
             let t_lim = t_end.min(self.plant.next_kink(t0));
             let t1 = self.stepper.step(&mut self.plant, t_lim)?;
             self.after_step(t1)?;
-            self.seen.clear();
-            // A record that begins inside this step interpolates its first samples itself.
-            let stash = keep && self.recording;
             let mut restarted = false;
             // Samples where the controller is sure to be quiet are passed over, not
-            // interpolated; a lean record interpolates those it does not find in `seen`
-            // itself (the same interpolant at the same time).
+            // interpolated (a record interpolates its own samples).
             let mut clear = quiet.clear_over(&self.stepper);
             loop {
                 let mut tk = k as f64 / rate_hz;
@@ -925,9 +872,6 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                 // The controller reads the pressures only; the whole state is interpolated
                 // where the method restarts from it.
                 self.stepper.interpolate(tk, &mut self.ybuf[..n]);
-                if stash && tk < t1 {
-                    self.seen.keep(k, &self.ybuf[..n]);
-                }
                 k += 1;
                 if quiet.holds(tk, &self.ybuf[..n]) {
                     continue;
@@ -939,7 +883,6 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                 if changed || self.stall.is_some() {
                     self.stepper.interpolate(tk, &mut self.ybuf);
                     self.restart(tk)?;
-                    self.seen.clear();
                     restarted = true;
                     break;
                 }
@@ -1065,15 +1008,15 @@ fn first_failing_near(from: u64, guess: u64, holds: impl Fn(u64) -> bool) -> u64
 }
 
 /// The samples of a [`TraceColumns::Indicators`] record from `next_out` on while `due` (at
-/// `rate` Hz), for [`Run::record_until`]: the times first, then per sample the interpolated
-/// pressures and a running pump's power; the columns of the values held over the call
-/// ([`Held`]) catch up later. The same values as sample by sample, at a fraction of the pushes.
+/// `rate` Hz), for [`Run::record_until`]: the times first, then the pressures column by
+/// column ([`Stepper::interpolate_columns`]), then a running pump's power; the columns of the
+/// values held over the call ([`Held`]) catch up later. The same values as sample by sample,
+/// at a fraction of the work.
 #[allow(clippy::too_many_arguments)]
 fn record_lean<S: Stepper>(
     tr: &mut Trace,
     net: &Network,
     stepper: &S,
-    seen: &Seen,
     plant: &mut Plant<'_>,
     buf: &mut [f64],
     next_out: &mut u64,
@@ -1092,51 +1035,76 @@ fn record_lean<S: Stepper>(
         tr.t_s.push(t);
         *next_out += 1;
     }
+    // Only the pressures: the trace records no quadrature.
+    let n = buf.len();
+    stepper.interpolate_columns(&tr.t_s[from..], buf, &mut tr.p_abs_pa[..n]);
+    // A sample whose pressures are not all finite and positive gets the error the full
+    // record gives, where `dynamics::volumes` refuses it; the record ends before it.
     let mut result = Ok(());
     let mut kept = tr.t_s.len();
-    for j in from..tr.t_s.len() {
-        let t = tr.t_s[j];
-        // Only the pressures: the trace records no quadrature.
-        let p: &[f64] = match seen.get(first_out + (j - from) as u64, buf.len()) {
-            Some(v) => v,
-            None => {
-                stepper.interpolate(t, buf);
-                buf
-            }
-        };
-        // Finite and positive: `x·0` is NaN for an infinite or NaN `x` (float operations,
-        // not the bit tests `is_finite` becomes).
-        let (least, zero) = p.iter().fold((f64::INFINITY, 0.0), |(m, z), &x| {
-            (if x < m { x } else { m }, z + x * 0.0)
-        });
-        if !(least > 0.0 && zero == 0.0) {
-            // The error the full record gives.
-            if let Err(e) = dynamics::volumes(net, t, p, &mut plant.ws) {
-                result = Err(e.into());
-                kept = j;
-                break;
-            }
+    let mut j = from;
+    while let Some(bad) = first_unusable(&tr.p_abs_pa[..n], j) {
+        for (x, col) in buf.iter_mut().zip(&tr.p_abs_pa) {
+            *x = col[bad];
         }
-        for (col, &pi) in tr.p_abs_pa.iter_mut().zip(p.iter()) {
-            col.push(pi);
+        if let Err(e) = dynamics::volumes(net, tr.t_s[bad], buf, &mut plant.ws) {
+            result = Err(e.into());
+            kept = bad;
+            break;
         }
-        if plant.pump_on {
-            // As `dynamics::flows` sums it.
-            let mut pump_w = 0.0;
-            for pump in &net.pumps {
-                let pin = match pump.inlet {
-                    Port::Atmosphere => atm,
-                    Port::Node(i) => p[i],
-                };
-                pump_w += pump.power(pin, p[pump.outlet], atm);
+        j = bad + 1;
+    }
+    tr.t_s.truncate(kept);
+    for col in &mut tr.p_abs_pa[..n] {
+        col.truncate(kept);
+    }
+    if plant.pump_on {
+        // As `dynamics::flows` sums it: from 0, pump by pump.
+        let w0 = tr.pump_power_w.len();
+        tr.pump_power_w.resize(w0 + (kept - from), 0.0);
+        let w = &mut tr.pump_power_w[w0..];
+        for pump in &net.pumps {
+            let p_out = &tr.p_abs_pa[pump.outlet][from..kept];
+            match pump.inlet {
+                Port::Atmosphere => {
+                    for (w, &po) in w.iter_mut().zip(p_out) {
+                        *w += pump.power(atm, po, atm);
+                    }
+                }
+                Port::Node(i) => {
+                    for ((w, &po), &pi) in w.iter_mut().zip(p_out).zip(&tr.p_abs_pa[i][from..kept]) {
+                        *w += pump.power(pi, po, atm);
+                    }
+                }
             }
-            tr.pump_power_w.push(pump_w);
         }
     }
-    // Up to a failing sample, which is not recorded.
-    tr.t_s.truncate(kept);
     *next_out = first_out + (kept - from) as u64;
     result
+}
+
+/// The first sample from `from` on at which a column is not finite and positive, if any: a
+/// pass per column that the compiler vectorizes (four lanes without early exit; `x·0` is NaN
+/// for an infinite or NaN `x`), then a search only in a column that fails it.
+fn first_unusable(cols: &[Vec<f64>], from: usize) -> Option<usize> {
+    let usable = |x: f64| x > 0.0 && x * 0.0 == 0.0;
+    let all_usable = |y: &[f64]| {
+        let (mut least, mut zero) = ([f64::INFINITY; 4], [0.0f64; 4]);
+        let mut chunks = y.chunks_exact(4);
+        for c in &mut chunks {
+            for k in 0..4 {
+                least[k] = if c[k] < least[k] { c[k] } else { least[k] };
+                zero[k] += c[k] * 0.0;
+            }
+        }
+        let least = least[0].min(least[1]).min(least[2].min(least[3]));
+        let zero = (zero[0] + zero[1]) + (zero[2] + zero[3]);
+        least > 0.0 && zero == 0.0 && chunks.remainder().iter().all(|&x| usable(x))
+    };
+    cols.iter()
+        .filter(|c| !all_usable(&c[from..]))
+        .filter_map(|c| c[from..].iter().position(|&x| !usable(x)).map(|j| from + j))
+        .min()
 }
 
 /// The volumes and passage flows of a [`TraceColumns::Flows`] record at its samples from
@@ -1311,19 +1279,30 @@ mod tests {
         }
     }
 
-    /// A kept sample is found at its index only, and a gap in the indices starts afresh.
+    /// The first sample at which any column is not finite and positive, from `from` on, in
+    /// the vectorized lanes and in the remainder after them.
     #[test]
-    fn the_seen_pressures_are_found_by_their_sample() {
-        let mut seen = Seen::default();
-        seen.keep(10, &[1.0, 2.0]);
-        seen.keep(11, &[3.0, 4.0]);
-        assert_eq!(seen.get(11, 2), Some(&[3.0, 4.0][..]));
-        assert_eq!(seen.get(9, 2), None);
-        assert_eq!(seen.get(12, 2), None);
-        seen.keep(13, &[5.0, 6.0]);
-        assert_eq!(seen.get(10, 2), None);
-        assert_eq!(seen.get(13, 2), Some(&[5.0, 6.0][..]));
-        seen.clear();
-        assert_eq!(seen.get(13, 2), None);
+    fn the_first_unusable_sample_is_found_in_any_column() {
+        let good = || vec![1e5; 23];
+        assert_eq!(first_unusable(&[good(), good()], 0), None);
+        assert_eq!(first_unusable(&[good(), good()], 23), None);
+        for bad in [0.0, -1.0, -0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for (at, other) in [(0, 5), (9, 21), (22, 3)] {
+                let (mut a, mut b) = (good(), good());
+                a[at] = bad;
+                b[other] = bad;
+                let first = at.min(other);
+                assert_eq!(
+                    first_unusable(&[a.clone(), b.clone()], 0),
+                    Some(first),
+                    "{bad} at {at}, {other}"
+                );
+                assert_eq!(first_unusable(&[b.clone(), a.clone()], 0), Some(first));
+                let past = first + 1;
+                let later = at.max(other);
+                let expect = (later >= past).then_some(later);
+                assert_eq!(first_unusable(&[a, b], past), expect, "from {past}");
+            }
+        }
     }
 }

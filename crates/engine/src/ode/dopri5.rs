@@ -344,6 +344,34 @@ impl Stepper for Dopri5 {
         }
     }
 
+    fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>]) {
+        let h = self.t - self.t_prev;
+        if h <= 0.0 || cols.len() > self.m {
+            // A copy of the state, or quadratures formed on demand: the sample-wise form.
+            for &t in ts {
+                self.interpolate(t, buf);
+                for (col, &x) in cols.iter_mut().zip(buf.iter()) {
+                    col.push(x);
+                }
+            }
+            return;
+        }
+        // `s` and `1 − s` as `interpolate` forms them, a chunk at a time; then each
+        // component's Horner form over the chunk, a loop the compiler vectorizes.
+        const CHUNK: usize = 64;
+        let (mut s, mut s1) = ([0.0; CHUNK], [0.0; CHUNK]);
+        for chunk in ts.chunks(CHUNK) {
+            let c = chunk.len();
+            for ((sj, s1j), &t) in s.iter_mut().zip(s1.iter_mut()).zip(chunk) {
+                *sj = ((t - self.t_prev) / h).clamp(0.0, 1.0);
+                *s1j = 1.0 - *sj;
+            }
+            for (col, r) in cols.iter_mut().zip(&self.rcont) {
+                col.extend(s[..c].iter().zip(&s1[..c]).map(|(&s, &s1)| dense(r, s, s1)));
+            }
+        }
+    }
+
     /// `r₀ ± (|r₁| + |r₂| + |r₃| + |r₄|)`: with `s` and `1 − s` in `[0, 1]` (the clamp) each
     /// Horner term is at most its coefficient's magnitude. The rounding of the evaluation's
     /// eight operations is below `8u·(|r₀| + b)`, `u = 2⁻⁵³`; the bounds are widened by
@@ -442,6 +470,50 @@ mod tests {
             dy[2] = y[0] * 1e-5;
             Ok(())
         }
+    }
+
+    /// The column form gives `interpolate`'s values to the bit: over more than one chunk of
+    /// samples, times outside the step (clamped), right after a reset (the state), and for a
+    /// quadrature (the sample-wise form).
+    #[test]
+    fn the_column_form_is_the_sample_form_to_the_bit() {
+        let tol = Tolerances {
+            rtol: 1e-6,
+            h_max_s: 0.05,
+            h_min_s: 1e-12,
+        };
+        let mut st = Dopri5::new(3, tol);
+        let mut sys = Swing::smooth();
+        st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        let check = |st: &Dopri5, ts: &[f64], width: usize| {
+            let mut cols = vec![vec![-1.0]; width];
+            let mut buf = vec![0.0; width];
+            st.interpolate_columns(ts, &mut buf, &mut cols);
+            for (j, &t) in ts.iter().enumerate() {
+                st.interpolate(t, &mut buf);
+                for (i, col) in cols.iter().enumerate() {
+                    assert_eq!(col[0], -1.0, "the column is extended, not overwritten");
+                    assert_eq!(col[1 + j].to_bits(), buf[i].to_bits(), "{i} at {t}");
+                }
+            }
+            assert!(cols.iter().all(|c| c.len() == ts.len() + 1));
+        };
+        check(&st, &[0.0, 0.5, -1.0], 2);
+        let mut swung = 0.0f64;
+        for _ in 0..50 {
+            let t0 = st.t();
+            let t1 = st.step(&mut sys, 2.0).unwrap();
+            let ts: Vec<f64> = (0..=150).map(|j| t0 + (t1 - t0) * (j as f64 / 140.0 - 0.03)).collect();
+            check(&st, &ts, 2);
+            check(&st, &ts[..7], 3);
+            check(&st, &[], 2);
+            let mut a = [0.0; 2];
+            let mut b = [0.0; 2];
+            st.interpolate(t0, &mut a);
+            st.interpolate(0.5 * (t0 + t1), &mut b);
+            swung = swung.max((a[0] - b[0]).abs());
+        }
+        assert!(swung > 1.0, "the steps bend: {swung}");
     }
 
     /// Every interpolated value of every step, ends included, lies in the step's enclosure,

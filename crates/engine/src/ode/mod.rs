@@ -85,6 +85,18 @@ pub trait Stepper {
     /// State at `t` within the last step, from the continuous extension: its `out.len()`
     /// leading components (a caller that reads only the pressures interpolates only those).
     fn interpolate(&self, t: f64, out: &mut [f64]);
+    /// [`interpolate`](Self::interpolate) at each of `ts`, column by column: `cols[i]` is
+    /// extended by component `i`'s values, the same values to the bit. `buf` (as long as
+    /// `cols`) is scratch for a method without a column form. A record takes its samples'
+    /// pressures so, in one pass per component rather than one call per sample.
+    fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>]) {
+        for &t in ts {
+            self.interpolate(t, buf);
+            for (col, &x) in cols.iter_mut().zip(buf.iter()) {
+                col.push(x);
+            }
+        }
+    }
     /// Bounds `(lo, hi)` on component `i` of the continuous extension over the last step:
     /// every value [`interpolate`](Self::interpolate) gives for it, at any time, lies in
     /// them (rounding included). `None` where the method gives none. Sampled control reads
