@@ -262,7 +262,7 @@ impl<'a, C: Controller + Clone> Cosim<'a, C> {
         let np = net.pumps.len();
         let nv = net.valves.len();
         let mut cs = Cosim {
-            run: Run::new(net, ctrl, opts, stepper),
+            run: Run::new(net, ctrl, opts, stepper, None),
             pristine,
             rate_hz,
             k: 1,

@@ -67,6 +67,62 @@ impl Trace {
         }
     }
 
+    /// [`Trace::with_capacity_of`] in the memory of `self`: every column emptied, as many
+    /// columns as `net` has elements, each with room for its samples. A caller that makes run
+    /// after run (a sweep's thread) hands its last trace back so that the next record writes
+    /// into pages it already holds, not fresh ones the kernel must supply.
+    pub fn recycled(mut self, net: &Network, samples: usize, derived: usize) -> Self {
+        fn refill<T>(col: &mut Vec<T>, samples: usize) {
+            col.clear();
+            col.reserve(samples);
+        }
+        fn refill_all<T>(cols: &mut Vec<Vec<T>>, k: usize, samples: usize) {
+            cols.resize_with(k, Vec::new);
+            for c in cols.iter_mut() {
+                refill(c, samples);
+            }
+        }
+        let names = |v: &mut Vec<String>, from: &mut dyn Iterator<Item = &str>| {
+            v.clear();
+            v.extend(from.map(str::to_string));
+        };
+        names(&mut self.node_names, &mut net.nodes.iter().map(|n| n.name.as_str()));
+        names(&mut self.valve_names, &mut net.valves.iter().map(|v| v.name.as_str()));
+        names(&mut self.actuator_names, &mut net.actuators.iter().map(|a| a.name.as_str()));
+        names(&mut self.passage_names, &mut net.passages.iter().map(|p| p.name.as_str()));
+        refill(&mut self.t_s, samples);
+        refill_all(&mut self.p_abs_pa, net.nodes.len(), samples);
+        refill_all(&mut self.volume_m3, net.nodes.len(), derived);
+        refill_all(&mut self.theta_rad, net.actuators.len(), derived);
+        refill_all(&mut self.gamma, net.valves.len(), derived);
+        refill_all(&mut self.command, net.valves.len(), samples);
+        refill(&mut self.pump_on, samples);
+        refill(&mut self.pump_power_w, samples);
+        refill(&mut self.valve_power_w, samples);
+        refill_all(&mut self.passage_flow_kg_s, net.passages.len(), derived);
+        self
+    }
+
+    /// Bytes the columns hold room for (what a kept trace keeps from the allocator).
+    pub fn capacity_bytes(&self) -> usize {
+        fn of<T>(c: &Vec<T>) -> usize {
+            c.capacity() * std::mem::size_of::<T>()
+        }
+        fn all<T>(cs: &[Vec<T>]) -> usize {
+            cs.iter().map(of).sum()
+        }
+        of(&self.t_s)
+            + all(&self.p_abs_pa)
+            + all(&self.volume_m3)
+            + all(&self.theta_rad)
+            + all(&self.gamma)
+            + all(&self.command)
+            + of(&self.pump_on)
+            + of(&self.pump_power_w)
+            + of(&self.valve_power_w)
+            + all(&self.passage_flow_kg_s)
+    }
+
     pub fn len(&self) -> usize {
         self.t_s.len()
     }

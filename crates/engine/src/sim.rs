@@ -316,13 +316,24 @@ fn record_samples(opts: &Options, rate: f64) -> usize {
 
 /// Simulates `net` under `ctrl`.
 pub fn simulate<C: Controller>(net: &Network, ctrl: &mut C, opts: &Options) -> Result<Outcome, SimError> {
+    simulate_reusing(net, ctrl, opts, None)
+}
+
+/// [`simulate`], recording into the memory of `spare` (a trace an earlier run left, see
+/// [`Trace::recycled`]): the same outcome to the bit.
+pub fn simulate_reusing<C: Controller>(
+    net: &Network,
+    ctrl: &mut C,
+    opts: &Options,
+    spare: Option<Trace>,
+) -> Result<Outcome, SimError> {
     net.validate()?;
     opts.validate()?;
     let dim = Plant::state_dim(net);
     match opts.integrator {
-        IntegratorKind::Dopri5 => Run::new(net, ctrl, opts, Dopri5::new(dim, opts.tolerances)).go(),
-        IntegratorKind::Bs23 => Run::new(net, ctrl, opts, Bs23::new(dim, opts.tolerances)).go(),
-        IntegratorKind::Rk4Fixed { h_s } => Run::new(net, ctrl, opts, Rk4Fixed::new(dim, h_s)).go(),
+        IntegratorKind::Dopri5 => Run::new(net, ctrl, opts, Dopri5::new(dim, opts.tolerances), spare).go(),
+        IntegratorKind::Bs23 => Run::new(net, ctrl, opts, Bs23::new(dim, opts.tolerances), spare).go(),
+        IntegratorKind::Rk4Fixed { h_s } => Run::new(net, ctrl, opts, Rk4Fixed::new(dim, h_s), spare).go(),
     }
 }
 
@@ -390,7 +401,7 @@ fn catch_up(tr: &mut Trace, held: &Option<Held>) {
 }
 
 impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
-    pub(crate) fn new(net: &'a Network, ctrl: &'a mut C, opts: &'a Options, stepper: S) -> Self {
+    pub(crate) fn new(net: &'a Network, ctrl: &'a mut C, opts: &'a Options, stepper: S, spare: Option<Trace>) -> Self {
         let nv = net.valves.len();
         Run {
             net,
@@ -415,7 +426,10 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                     TraceColumns::All | TraceColumns::Flows => samples,
                     TraceColumns::Indicators => 0,
                 };
-                Trace::with_capacity_of(net, samples, derived)
+                match spare {
+                    Some(t) => t.recycled(net, samples, derived),
+                    None => Trace::with_capacity_of(net, samples, derived),
+                }
             }),
             next_out: opts
                 .record_hz
@@ -1026,24 +1040,30 @@ fn record_lean<S: Stepper>(
     let atm = net.air.p_atm_pa;
     let from = tr.t_s.len();
     let first_out = *next_out;
+    // A local count, not `*next_out`, which the pushes would make the loop store every turn.
+    let mut k = first_out;
     loop {
-        // `next_out as f64`, without the longer conversion of a u64 (the same value below 2^63).
-        let t = (*next_out as i64) as f64 / rate;
+        // `k as f64`, without the longer conversion of a u64 (the same value below 2^63).
+        let t = (k as i64) as f64 / rate;
         if !due(t) {
             break;
         }
         tr.t_s.push(t);
-        *next_out += 1;
+        k += 1;
     }
     // Only the pressures: the trace records no quadrature.
     let n = buf.len();
     stepper.interpolate_columns(&tr.t_s[from..], buf, &mut tr.p_abs_pa[..n]);
     // A sample whose pressures are not all finite and positive gets the error the full
-    // record gives, where `dynamics::volumes` refuses it; the record ends before it.
+    // record gives, where `dynamics::volumes` refuses it; the record ends before it. Where
+    // the step's enclosures hold every pressure above 0 and below ∞, no sample can be one:
+    // a call records a step's few samples, and the search's set-up would cost more than
+    // the samples' own test.
     let mut result = Ok(());
     let mut kept = tr.t_s.len();
     let mut j = from;
-    while let Some(bad) = first_unusable(&tr.p_abs_pa[..n], j) {
+    let enclosed = (0..n).all(|i| stepper.enclosure(i).is_some_and(|(lo, hi)| lo > 0.0 && hi < f64::INFINITY));
+    while let Some(bad) = (!enclosed).then(|| first_unusable(&tr.p_abs_pa[..n], j)).flatten() {
         for (x, col) in buf.iter_mut().zip(&tr.p_abs_pa) {
             *x = col[bad];
         }

@@ -109,6 +109,38 @@ fn sweep_bench(c: &mut Criterion) {
     g.finish();
 }
 
+/// `AIRLOOP_BENCH_PROFILE=ratio`: the engine, the core study run and the full study run
+/// in turn, `rounds` rounds of 20 runs each, printing each one's fastest round per run and
+/// the ratios. On a machine whose neighbours come and go, the fastest of many interleaved
+/// rounds is the cost without them, taken under the same conditions for all three.
+fn interleaved_ratio(net: &airloop_model::Network, opts: &Options, sys: &airloop_config::System, exp: &Experiment, rounds: usize) {
+    use std::time::Instant;
+    let core = Experiment {
+        core_only: true,
+        ..exp.clone()
+    };
+    let mut best = [f64::INFINITY; 3];
+    for _ in 0..rounds {
+        for (i, b) in best.iter_mut().enumerate() {
+            let start = Instant::now();
+            for _ in 0..20 {
+                std::hint::black_box(match i {
+                    0 => engine_run(net, opts),
+                    1 => study_run(sys, &core),
+                    _ => study_run(sys, exp),
+                });
+            }
+            *b = b.min(start.elapsed().as_secs_f64() / 20.0);
+        }
+    }
+    let [e, c, f] = best.map(|x| x * 1e3);
+    println!(
+        "fastest of {rounds} rounds of 20: engine {e:.3} ms, study_core {c:.3} ms ({:.3}x), study {f:.3} ms ({:.3}x)",
+        c / e,
+        f / e
+    );
+}
+
 fn main() {
     if let Ok(case) = std::env::var("AIRLOOP_BENCH_PROFILE") {
         let runs: usize = std::env::var("AIRLOOP_BENCH_RUNS")
@@ -119,6 +151,10 @@ fn main() {
         let opts = Options::default();
         let sys = reference_system();
         let exp = Experiment::from_system(&sys, Mechanism::Iear);
+        if case == "ratio" {
+            interleaved_ratio(&net, &opts, &sys, &exp, runs);
+            return;
+        }
         let mut cycles = 0;
         for _ in 0..runs {
             cycles += match case.as_str() {
@@ -131,7 +167,7 @@ fn main() {
                         ..exp.clone()
                     },
                 ),
-                other => panic!("AIRLOOP_BENCH_PROFILE = {other:?}: expected engine, study or study_core"),
+                other => panic!("AIRLOOP_BENCH_PROFILE = {other:?}: expected engine, study, study_core or ratio"),
             };
         }
         println!("{case}: {runs} runs, {cycles} cycles");

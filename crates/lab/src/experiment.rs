@@ -4,7 +4,7 @@ use airloop_analysis::{
 };
 use airloop_config::{ControllerSpec, Program, System};
 use airloop_control::{Mechanism, PumpHysteresis, StallConfig, Thresholds};
-use airloop_engine::{Options, Outcome, RecordTail, SimError, StallReport, Trace, TraceColumns, simulate};
+use airloop_engine::{Options, Outcome, RecordTail, SimError, StallReport, Trace, TraceColumns, simulate, simulate_reusing};
 use serde::Serialize;
 
 /// What a result row holds, as a sweep is asked for it (`airloop sweep --row`, Python
@@ -347,7 +347,28 @@ pub fn run_row(system: &System, exp: &Experiment) -> Result<ResultRow, LabError>
             },
         }
     };
-    run_recording(system, exp, recording).map(|r| r.row)
+    run_recording(system, exp, recording).map(|r| {
+        if let Some(trace) = r.outcome.trace
+            && trace.capacity_bytes() <= SPARE_MAX_BYTES
+        {
+            SPARE.set(Some(trace));
+        }
+        r.row
+    })
+}
+
+/// The most record memory a thread keeps between row-only runs: several times a 60 s run's
+/// (about 5 MB with every column a full row reads), and little beside a machine's memory.
+const SPARE_MAX_BYTES: usize = 32 << 20;
+
+thread_local! {
+    /// The record of this thread's last row-only run ([`run_row`]), whose memory the next run
+    /// records into ([`airloop_engine::simulate_reusing`]). A sweep's runs are row-only: a
+    /// new record for each would take a few hundred kB per column from the allocator and
+    /// give them back, which glibc does by returning the pages to the kernel, so that every
+    /// run faulted its record's pages in afresh (about 265 faults, a tenth of a core run's
+    /// time, and kernel work two threads contend for).
+    static SPARE: std::cell::Cell<Option<Trace>> = const { std::cell::Cell::new(None) };
 }
 
 /// [`run`], with the record of a run without a full trace begun as late as the cycles allow
@@ -476,7 +497,8 @@ fn tail_covers(r: &RunResult, static_from_s: f64, record_hz: f64) -> bool {
 
 /// [`run`] with its options decided.
 fn run_with(system: &System, exp: &Experiment, mut opts: Options) -> Result<RunResult, LabError> {
-    let mut outcome = simulate(&system.network, &mut controller(system, exp)?, &opts)?;
+    let spare = SPARE.take();
+    let mut outcome = simulate_reusing(&system.network, &mut controller(system, exp)?, &opts, spare)?;
     if !exp.full_trace && opts.record_from_s > 0.0 && outcome.stall.is_none() {
         // A slow actuator's window is widened to its last cycles (below), which the record
         // may not hold: known from the controller's cycle ends over the whole run, it is run
