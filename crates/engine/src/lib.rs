@@ -43,4 +43,6 @@ pub use cosim::{Cosim, CosimError, External};
 pub use diagnose::Stiffness;
 pub use limits::{LimitExceeded, Limits, Progress};
 pub use record::{EnergyTotals, MassAccount, Trace};
-pub use sim::{IntegratorKind, Mode, Options, Outcome, RecordTail, SimError, StallReport, TraceColumns, simulate, simulate_reusing};
+pub use sim::{
+    IntegratorKind, Mode, Options, Outcome, RecordTail, SimError, StallReport, TraceColumns, simulate, simulate_reusing,
+};

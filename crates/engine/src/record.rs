@@ -88,8 +88,14 @@ impl Trace {
         };
         names(&mut self.node_names, &mut net.nodes.iter().map(|n| n.name.as_str()));
         names(&mut self.valve_names, &mut net.valves.iter().map(|v| v.name.as_str()));
-        names(&mut self.actuator_names, &mut net.actuators.iter().map(|a| a.name.as_str()));
-        names(&mut self.passage_names, &mut net.passages.iter().map(|p| p.name.as_str()));
+        names(
+            &mut self.actuator_names,
+            &mut net.actuators.iter().map(|a| a.name.as_str()),
+        );
+        names(
+            &mut self.passage_names,
+            &mut net.passages.iter().map(|p| p.name.as_str()),
+        );
         refill(&mut self.t_s, samples);
         refill_all(&mut self.p_abs_pa, net.nodes.len(), samples);
         refill_all(&mut self.volume_m3, net.nodes.len(), derived);

@@ -321,6 +321,10 @@ pub fn simulate<C: Controller>(net: &Network, ctrl: &mut C, opts: &Options) -> R
 
 /// [`simulate`], recording into the memory of `spare` (a trace an earlier run left, see
 /// [`Trace::recycled`]): the same outcome to the bit.
+// Never inlined: `simulate` then runs the very machine code a study's run does, and the
+// benchmark that compares the two measures the study's own work, not two compilations of
+// the engine (inlined into the bench's caller, that second compilation ran 3 % faster).
+#[inline(never)]
 pub fn simulate_reusing<C: Controller>(
     net: &Network,
     ctrl: &mut C,
@@ -1062,7 +1066,11 @@ fn record_lean<S: Stepper>(
     let mut result = Ok(());
     let mut kept = tr.t_s.len();
     let mut j = from;
-    let enclosed = (0..n).all(|i| stepper.enclosure(i).is_some_and(|(lo, hi)| lo > 0.0 && hi < f64::INFINITY));
+    let enclosed = (0..n).all(|i| {
+        stepper
+            .enclosure(i)
+            .is_some_and(|(lo, hi)| lo > 0.0 && hi < f64::INFINITY)
+    });
     while let Some(bad) = (!enclosed).then(|| first_unusable(&tr.p_abs_pa[..n], j)).flatten() {
         for (x, col) in buf.iter_mut().zip(&tr.p_abs_pa) {
             *x = col[bad];
@@ -1084,19 +1092,11 @@ fn record_lean<S: Stepper>(
         tr.pump_power_w.resize(w0 + (kept - from), 0.0);
         let w = &mut tr.pump_power_w[w0..];
         for pump in &net.pumps {
-            let p_out = &tr.p_abs_pa[pump.outlet][from..kept];
-            match pump.inlet {
-                Port::Atmosphere => {
-                    for (w, &po) in w.iter_mut().zip(p_out) {
-                        *w += pump.power(atm, po, atm);
-                    }
-                }
-                Port::Node(i) => {
-                    for ((w, &po), &pi) in w.iter_mut().zip(p_out).zip(&tr.p_abs_pa[i][from..kept]) {
-                        *w += pump.power(pi, po, atm);
-                    }
-                }
-            }
+            let p_in = match pump.inlet {
+                Port::Atmosphere => None,
+                Port::Node(i) => Some(&tr.p_abs_pa[i][from..kept]),
+            };
+            pump.add_power_each(w, p_in, &tr.p_abs_pa[pump.outlet][from..kept], atm);
         }
     }
     *next_out = first_out + (kept - from) as u64;

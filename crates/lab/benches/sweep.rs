@@ -113,7 +113,13 @@ fn sweep_bench(c: &mut Criterion) {
 /// in turn, `rounds` rounds of 20 runs each, printing each one's fastest round per run and
 /// the ratios. On a machine whose neighbours come and go, the fastest of many interleaved
 /// rounds is the cost without them, taken under the same conditions for all three.
-fn interleaved_ratio(net: &airloop_model::Network, opts: &Options, sys: &airloop_config::System, exp: &Experiment, rounds: usize) {
+fn interleaved_ratio(
+    net: &airloop_model::Network,
+    opts: &Options,
+    sys: &airloop_config::System,
+    exp: &Experiment,
+    rounds: usize,
+) {
     use std::time::Instant;
     let core = Experiment {
         core_only: true,
@@ -141,6 +147,87 @@ fn interleaved_ratio(net: &airloop_model::Network, opts: &Options, sys: &airloop
     );
 }
 
+/// `AIRLOOP_BENCH_PROFILE=scaling`: the `ceiling` and `sweep` cases on 1 and 2 threads in
+/// turn, `rounds` rounds, printing each one's fastest round and the 1 → 2 thread ratios
+/// (the interleaved fastest, as [`interleaved_ratio`], for a noisy machine).
+fn interleaved_scaling(rounds: usize) {
+    use rayon::prelude::*;
+    use std::time::Instant;
+    let sys = airloop_config::load("double_bellows").expect("embedded system");
+    let grid = SweepGrid {
+        mechanisms: vec![Mechanism::Dido, Mechanism::Iear],
+        p_high_pa: vec![50e3, 60e3, 70e3, 75e3, 80e3, 90e3, 100e3],
+        dp_pa: vec![10e3],
+    };
+    let full = Experiment::from_system(&sys, Mechanism::Dido);
+    let core = Experiment {
+        core_only: true,
+        ..full.clone()
+    };
+    let (net, opts) = (double_bellows_s14(), Options::default());
+    let pools: Vec<rayon::ThreadPool> = [1, 2]
+        .iter()
+        .map(|&n| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(n)
+                .build()
+                .expect("thread pool")
+        })
+        .collect();
+    let cases = ["ceiling", "sweep core", "sweep full"];
+    let mut best = [[f64::INFINITY; 2]; 3];
+    for _ in 0..rounds {
+        for (c, best) in best.iter_mut().enumerate() {
+            for (pool, b) in pools.iter().zip(best.iter_mut()) {
+                let start = Instant::now();
+                pool.install(|| match c {
+                    0 => {
+                        let cycles: u64 = (0..14).into_par_iter().map(|_| engine_run(&net, &opts)).sum();
+                        std::hint::black_box(cycles);
+                    }
+                    1 => assert_eq!(sweep(&sys, &grid, &core, &|| {}).len(), 14),
+                    _ => assert_eq!(sweep(&sys, &grid, &full, &|| {}).len(), 14),
+                });
+                *b = b.min(start.elapsed().as_secs_f64());
+            }
+        }
+    }
+    for (name, [one, two]) in cases.iter().zip(best) {
+        println!(
+            "{name}: 1 thread {:.1} ms, 2 threads {:.1} ms ({:.2}x), fastest of {rounds}",
+            one * 1e3,
+            two * 1e3,
+            one / two
+        );
+    }
+    // The grain: each run's own time (fastest of the rounds), and the best any split of the
+    // 14 runs between two threads could do (every split tried), for the rows of each kind.
+    for (name, base) in [("core", &core), ("full", &full)] {
+        let exps = grid.experiments(base);
+        let mut each = vec![f64::INFINITY; exps.len()];
+        for _ in 0..rounds {
+            for (e, b) in exps.iter().zip(each.iter_mut()) {
+                let start = Instant::now();
+                std::hint::black_box(run_row(&sys, e).expect("grid point runs"));
+                *b = b.min(start.elapsed().as_secs_f64());
+            }
+        }
+        let total: f64 = each.iter().sum();
+        let best_split = (0u32..1 << each.len())
+            .map(|mask| {
+                let a: f64 = (0..each.len()).filter(|i| mask >> i & 1 == 1).map(|i| each[i]).sum();
+                a.max(total - a)
+            })
+            .fold(f64::INFINITY, f64::min);
+        let ms: Vec<String> = each.iter().map(|x| format!("{:.2}", x * 1e3)).collect();
+        println!(
+            "{name} rows, each run (ms): {}; the best split of them on 2 threads: {:.2}x",
+            ms.join(" "),
+            total / best_split
+        );
+    }
+}
+
 fn main() {
     if let Ok(case) = std::env::var("AIRLOOP_BENCH_PROFILE") {
         let runs: usize = std::env::var("AIRLOOP_BENCH_RUNS")
@@ -155,6 +242,10 @@ fn main() {
             interleaved_ratio(&net, &opts, &sys, &exp, runs);
             return;
         }
+        if case == "scaling" {
+            interleaved_scaling(runs);
+            return;
+        }
         let mut cycles = 0;
         for _ in 0..runs {
             cycles += match case.as_str() {
@@ -167,7 +258,9 @@ fn main() {
                         ..exp.clone()
                     },
                 ),
-                other => panic!("AIRLOOP_BENCH_PROFILE = {other:?}: expected engine, study, study_core or ratio"),
+                other => {
+                    panic!("AIRLOOP_BENCH_PROFILE = {other:?}: expected engine, study, study_core, ratio or scaling")
+                }
             };
         }
         println!("{case}: {runs} runs, {cycles} cycles");

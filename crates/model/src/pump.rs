@@ -4,6 +4,40 @@ use serde::{Deserialize, Serialize};
 
 use crate::network::Port;
 
+/// [`Curve::Linear`] at a rise `r`.
+#[inline(always)]
+fn linear(at_zero: f64, zero_at_pa: f64, r: f64) -> f64 {
+    at_zero * (1.0 - r / zero_at_pa).max(0.0)
+}
+
+/// A two-coefficient [`Curve::Polynomial`] (the usual power curve): [`polynomial`]'s two
+/// Horner steps, unrolled.
+#[inline(always)]
+fn line(c0: f64, c1: f64, r: f64) -> f64 {
+    ((0.0 * r + c1) * r + c0).max(0.0)
+}
+
+/// [`Curve::Polynomial`] at a rise `r`, by Horner's rule.
+#[inline(always)]
+fn polynomial(c: &[f64], r: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, c| acc * r + c).max(0.0)
+}
+
+/// [`Curve::Table`] at a rise `r`.
+#[inline(always)]
+fn table(x: &[f64], y: &[f64], r: f64) -> f64 {
+    let n = x.len();
+    if r <= x[0] {
+        return y[0];
+    }
+    if r >= x[n - 1] {
+        return y[n - 1];
+    }
+    let i = x.partition_point(|v| *v <= r) - 1;
+    let t = (r - x[i]) / (x[i + 1] - x[i]);
+    y[i] + t * (y[i + 1] - y[i])
+}
+
 /// A curve `y(Δp)` against the pump's pressure rise (gauge outlet pressure for a pump that
 /// draws from the atmosphere).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -21,24 +55,32 @@ impl Curve {
     #[inline(always)]
     pub fn eval(&self, rise_pa: f64) -> f64 {
         match self {
-            Curve::Linear { at_zero, zero_at_pa } => at_zero * (1.0 - rise_pa / zero_at_pa).max(0.0),
+            Curve::Linear { at_zero, zero_at_pa } => linear(*at_zero, *zero_at_pa, rise_pa),
             Curve::Polynomial { coefficients } => match coefficients.as_slice() {
-                // A line (the usual power curve): the fold's two Horner steps, unrolled.
-                &[c0, c1] => ((0.0 * rise_pa + c1) * rise_pa + c0).max(0.0),
-                c => c.iter().rev().fold(0.0, |acc, c| acc * rise_pa + c).max(0.0),
+                &[c0, c1] => line(c0, c1, rise_pa),
+                c => polynomial(c, rise_pa),
             },
-            Curve::Table { rise_pa: x, values: y } => {
-                let n = x.len();
-                if rise_pa <= x[0] {
-                    return y[0];
-                }
-                if rise_pa >= x[n - 1] {
-                    return y[n - 1];
-                }
-                let i = x.partition_point(|v| *v <= rise_pa) - 1;
-                let t = (rise_pa - x[i]) / (x[i + 1] - x[i]);
-                y[i] + t * (y[i + 1] - y[i])
+            Curve::Table { rise_pa: x, values: y } => table(x, y, rise_pa),
+        }
+    }
+
+    /// [`eval`](Self::eval) at `rise(j)`, added to each `out[j]`: the same values, with the
+    /// curve's case chosen once rather than at every sample (a record's pump power).
+    #[inline]
+    pub fn add_each(&self, out: &mut [f64], rise: impl Fn(usize) -> f64) {
+        #[inline(always)]
+        fn add(out: &mut [f64], rise: impl Fn(usize) -> f64, y: impl Fn(f64) -> f64) {
+            for (j, o) in out.iter_mut().enumerate() {
+                *o += y(rise(j));
             }
+        }
+        match self {
+            Curve::Linear { at_zero, zero_at_pa } => add(out, rise, |r| linear(*at_zero, *zero_at_pa, r)),
+            Curve::Polynomial { coefficients } => match coefficients.as_slice() {
+                &[c0, c1] => add(out, rise, |r| line(c0, c1, r)),
+                c => add(out, rise, |r| polynomial(c, r)),
+            },
+            Curve::Table { rise_pa: x, values: y } => add(out, rise, |r| table(x, y, r)),
         }
     }
 
@@ -234,11 +276,82 @@ impl Pump {
     pub fn power(&self, p_in: f64, p_out: f64, p_atm: f64) -> f64 {
         self.power.eval(self.rise(p_in, p_out, p_atm))
     }
+
+    /// [`power`](Self::power) at each sample `j`, added to `w[j]`: the outlet at `p_out[j]`,
+    /// the inlet at `p_in[j]` (`None`: the atmosphere). The same values as sample by sample.
+    pub fn add_power_each(&self, w: &mut [f64], p_in: Option<&[f64]>, p_out: &[f64], p_atm: f64) {
+        let w = &mut w[..p_out.len()];
+        match p_in {
+            None => self.power.add_each(w, |j| self.rise(p_atm, p_out[j], p_atm)),
+            Some(p_in) => {
+                let p_in = &p_in[..p_out.len()];
+                self.power.add_each(w, |j| self.rise(p_in[j], p_out[j], p_atm))
+            }
+        }
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The curve's column form gives `eval`'s values to the bit, added to what is there, for
+    /// every kind of curve, and a pump's power over a column is `power` at each sample, from
+    /// the atmosphere and from a node, under both inlet models.
+    #[test]
+    fn the_column_forms_are_the_sample_forms_to_the_bit() {
+        let curves = [
+            Curve::Linear {
+                at_zero: 6e-5,
+                zero_at_pa: 200e3,
+            },
+            Curve::Polynomial {
+                coefficients: vec![3.1, 1.7e-5],
+            },
+            Curve::Polynomial {
+                coefficients: vec![2.0, 1e-5, -3e-11, 1e-16],
+            },
+            Curve::Table {
+                rise_pa: vec![0.0, 5e4, 1.2e5],
+                values: vec![1.0, 2.5, 0.5],
+            },
+        ];
+        let rise: Vec<f64> = (0..300)
+            .map(|j| -2e4 + 1e3 * j as f64 + 0.37 * (j as f64).sin())
+            .collect();
+        for c in &curves {
+            let mut out: Vec<f64> = (0..300).map(|j| 0.1 * j as f64).collect();
+            c.add_each(&mut out, |j| rise[j]);
+            for (j, o) in out.iter().enumerate() {
+                assert_eq!(
+                    o.to_bits(),
+                    (0.1 * j as f64 + c.eval(rise[j])).to_bits(),
+                    "{c:?} at {}",
+                    rise[j]
+                );
+            }
+        }
+        let p_out: Vec<f64> = (0..300).map(|j| 101_325.0 + 500.0 * j as f64).collect();
+        let p_in: Vec<f64> = (0..300).map(|j| 101_325.0 + 90.0 * j as f64).collect();
+        for model in [InletModel::DensityAndRise, InletModel::DensityOnly] {
+            let pump = Pump {
+                name: "pump".into(),
+                inlet: Port::Atmosphere,
+                outlet: 0,
+                flow: curves[0].clone(),
+                power: curves[2].clone(),
+                inlet_model: model,
+            };
+            for inlet in [None, Some(&p_in[..])] {
+                let mut w = vec![0.0; 300];
+                pump.add_power_each(&mut w, inlet, &p_out, 101_325.0);
+                for j in 0..300 {
+                    let pin = inlet.map_or(101_325.0, |p| p[j]);
+                    assert_eq!(w[j].to_bits(), (0.0 + pump.power(pin, p_out[j], 101_325.0)).to_bits());
+                }
+            }
+        }
+    }
 
     #[test]
     fn linear_pump_curve_falls_to_zero_at_dead_head() {
