@@ -4,7 +4,9 @@ use airloop_analysis::{
 };
 use airloop_config::{ControllerSpec, Program, System};
 use airloop_control::{Mechanism, PumpHysteresis, StallConfig, Thresholds};
-use airloop_engine::{Options, Outcome, RecordTail, SimError, StallReport, Trace, TraceColumns, simulate, simulate_reusing};
+use airloop_engine::{
+    Options, Outcome, RecordTail, SimError, StallReport, Trace, TraceColumns, simulate, simulate_reusing,
+};
 use serde::Serialize;
 
 /// What a result row holds, as a sweep is asked for it (`airloop sweep --row`, Python
