@@ -340,7 +340,14 @@ fn passage_flow(pas: &PreparedPassage, gamma: f64, pe: &[f64], p_atm: f64) -> Op
 #[inline(always)]
 fn extended_pressures<'a>(p_ext: &'a mut [f64], p: &[f64], n: usize, p_atm: f64) -> &'a mut [f64] {
     let pe = &mut p_ext[..n + 1];
-    pe[..n].copy_from_slice(&p[..n]);
+    // Three values (the Double Bellows, the finger) as three moves: a copy of a variable
+    // length is a call to memcpy, which took a tenth of a record of the flows' time.
+    if let (3, Some(dst), Some(src)) = (n, pe.first_chunk_mut::<3>(), p.first_chunk::<3>()) {
+        let [a, b, c] = *src;
+        *dst = [a, b, c];
+    } else {
+        pe[..n].copy_from_slice(&p[..n]);
+    }
     pe[n] = p_atm;
     pe
 }
