@@ -230,6 +230,113 @@ pub(crate) fn integrate_held(t: &[f64], h: &[bool], a: f64, b: f64) -> f64 {
     })
 }
 
+/// The window integrals of a record's indicators, each as its own function gives it.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct WindowIntegrals {
+    /// [`integrate_linear`] of the two linear signals (the tank pressure, the pump power).
+    pub linear: [f64; 2],
+    /// [`integrate_held_f64`] of the held signal (the valves' power).
+    pub held_f64: f64,
+    /// [`integrate_held`] of each command.
+    pub held: Vec<f64>,
+}
+
+/// Most commands [`window_integrals`] takes in its one pass (a bit each in a `u16`).
+const WINDOW_COMMANDS: usize = 16;
+
+/// [`integrate_linear_many`] of `linear`, [`integrate_held_f64`] of `held_f64` and
+/// [`integrate_held`] of each of `held` over `[a, b]`, each to the bit, in one pass over the
+/// middle run of [`split`]: each sum adds the same terms in the same order as alone, but the
+/// sums' chains of additions (each waits for the one before) are in flight together rather
+/// than one pass after another. The commands go first into a bit mask per sample, a pass
+/// that vectorizes. Beyond 16 commands, or for a window the general rule must take, each
+/// function on its own.
+pub(crate) fn window_integrals(
+    t: &[f64],
+    a: f64,
+    b: f64,
+    linear: [&[f64]; 2],
+    held_f64: &[f64],
+    held: &[&[bool]],
+) -> WindowIntegrals {
+    let alone = || WindowIntegrals {
+        linear: integrate_linear_many(t, a, b, |i| [linear[0][i], linear[1][i]]),
+        held_f64: integrate_held_f64(t, held_f64, a, b),
+        held: held.iter().map(|h| integrate_held(t, h, a, b)).collect(),
+    };
+    if t.len() < 2 || b <= a || held.len() > WINDOW_COMMANDS {
+        return alone();
+    }
+    let Some([head, mid, tail]) = split(t, a, b) else {
+        return alone();
+    };
+    let Some(first) = head.clone().chain(mid.clone()).chain(tail.clone()).next() else {
+        return alone();
+    };
+    let n = t.len();
+    let (y0, y1) = (&linear[0][..n], &linear[1][..n]);
+    let (w, ts) = (&held_f64[..n], &t[..n]);
+    // `sum_split`'s edges of the held integrands.
+    let rect = |sum: f64, i: usize| {
+        let (lo, hi) = (a.max(ts[i]), b.min(ts[i + 1]));
+        if hi > lo { sum + w[i] * (hi - lo) } else { sum }
+    };
+    let on_time = |h: &[bool], sum: f64, i: usize| {
+        let (lo, hi) = (a.max(ts[i]), b.min(ts[i + 1]));
+        if hi > lo { sum + if h[i] { hi - lo } else { 0.0 } } else { sum }
+    };
+    let mut lin = [0.0; 2];
+    let mut left = [y0[first], y1[first]];
+    for i in head.clone() {
+        let right = [y0[i + 1], y1[i + 1]];
+        add_trapezoids(&mut lin, &left, &right, ts, i, a, b);
+        left = right;
+    }
+    let mut rects = head.clone().fold(0.0, rect);
+    let mut on = [0.0; WINDOW_COMMANDS];
+    for (s, h) in on.iter_mut().zip(held) {
+        *s = head.clone().fold(0.0, |sum, i| on_time(h, sum, i));
+    }
+    let mut mask = vec![0u16; mid.len()];
+    for (k, h) in held.iter().enumerate() {
+        for (m, &x) in mask.iter_mut().zip(&h[mid.clone()]) {
+            *m |= u16::from(x) << k;
+        }
+    }
+    for (i, &m) in mid.clone().zip(&mask) {
+        let dt = ts[i + 1] - ts[i];
+        let right = [y0[i + 1], y1[i + 1]];
+        // lerp_on at weights 0 and 1, term by term (as `integrate_linear_many_sparse`).
+        for j in 0..2 {
+            let d = right[j] - left[j];
+            lin[j] += 0.5 * ((left[j] + 0.0 * d) + (left[j] + 1.0 * d)) * dt;
+        }
+        left = right;
+        rects += w[i] * dt;
+        let mut bits = m;
+        while bits != 0 {
+            on[bits.trailing_zeros() as usize] += dt;
+            bits &= bits - 1;
+        }
+    }
+    for i in tail.clone() {
+        let right = [y0[i + 1], y1[i + 1]];
+        add_trapezoids(&mut lin, &left, &right, ts, i, a, b);
+        left = right;
+    }
+    let held_f64 = tail.clone().fold(rects, rect);
+    let held = on
+        .iter()
+        .zip(held)
+        .map(|(&s, h)| tail.clone().fold(s, |sum, i| on_time(h, sum, i)))
+        .collect();
+    WindowIntegrals {
+        linear: lin,
+        held_f64,
+        held,
+    }
+}
+
 /// ∫_a^b y dt for `y` held from its sample to the next (a quantity that follows held commands).
 pub(crate) fn integrate_held_f64(t: &[f64], y: &[f64], a: f64, b: f64) -> f64 {
     let rect = |i: usize, lo: f64, hi: f64| y[i] * (hi - lo);
@@ -367,6 +474,49 @@ mod tests {
         for (a, b) in [(0.01234, 0.5), (-1.0, 9.0), (0.2, 0.2003)] {
             let plain = sum_over_segments(&t, a, b, |i, lo, hi| if h[i] { hi - lo } else { 0.0 });
             assert_eq!(integrate_held(&t, &h, a, b).to_bits(), plain.to_bits(), "[{a}, {b}]");
+        }
+    }
+
+    /// The window's integrals in one pass are each function's own, to the bit: on uneven
+    /// times, for windows inside, across and beyond the samples, cut inside an interval, an
+    /// empty and a reversed one, a NaN bound, and for 0, 5 and 17 commands (beyond the mask).
+    #[test]
+    fn the_window_integrals_together_are_each_one_alone() {
+        let n = 900;
+        let t: Vec<f64> = (0..n)
+            .map(|i| i as f64 * 1.1e-3 + (i as f64 * 0.9).sin() * 2e-4)
+            .collect();
+        let p: Vec<f64> = (0..n).map(|i| 1.2e5 + 3e4 * (i as f64 * 0.031).sin()).collect();
+        let pw: Vec<f64> = (0..n).map(|i| if (i / 50) % 2 == 0 { 4.1 + 1e-3 * i as f64 } else { 0.0 }).collect();
+        let vw: Vec<f64> = (0..n).map(|i| 0.5 * ((i / 37) % 4) as f64).collect();
+        let commands: Vec<Vec<bool>> = (0..17)
+            .map(|k| (0..n).map(|i| (i / (3 + k)) % (k % 4 + 2) == 0).collect())
+            .collect();
+        for count in [0, 5, 16, 17] {
+            let hs: Vec<&[bool]> = commands[..count].iter().map(Vec::as_slice).collect();
+            for (a, b) in [
+                (0.01234, 0.5),
+                (-1.0, 9.0),
+                (t[7], t[800]),
+                (0.2, 0.2003),
+                (0.3, 0.3),
+                (0.5, 0.2),
+                (f64::NAN, 0.4),
+                (0.1, f64::INFINITY),
+            ] {
+                let got = window_integrals(&t, a, b, [&p, &pw], &vw, &hs);
+                let bits = |x: f64| x.to_bits();
+                assert_eq!(bits(got.linear[0]), bits(integrate_linear(&t, &p, a, b)), "[{a}, {b}]");
+                assert_eq!(bits(got.linear[1]), bits(integrate_linear(&t, &pw, a, b)), "[{a}, {b}]");
+                assert_eq!(bits(got.held_f64), bits(integrate_held_f64(&t, &vw, a, b)), "[{a}, {b}]");
+                assert_eq!(got.held.len(), count);
+                for (h, x) in hs.iter().zip(&got.held) {
+                    assert_eq!(bits(*x), bits(integrate_held(&t, h, a, b)), "[{a}, {b}] of {count}");
+                }
+                if (a, b) == (0.01234, 0.5) && count == 5 {
+                    assert!(got.held.iter().all(|x| *x > 0.03) && got.linear[1] > 0.5, "{got:?}");
+                }
+            }
         }
     }
 
