@@ -557,8 +557,11 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                 self.first_period_s
             };
             let start = self.opts.duration_s - tail.span_s(t_cycle);
-            // Samples before the tail's start are passed over, not kept.
-            self.next_out = first_failing(self.next_out, |k| due(k) && (k as f64 / rate) < start);
+            // Samples before the tail's start are passed over, not kept. The first one at or
+            // after it (or past this call's end) is near `start·rate`: two tests where it is,
+            // where a search from `next_out` would test a dozen samples at every step.
+            let guess = (start.min(last) * rate).ceil() as u64;
+            self.next_out = first_failing_near(self.next_out, guess, |k| due(k) && (k as f64 / rate) < start);
             if !due(self.next_out) {
                 return Ok(());
             }
@@ -604,7 +607,17 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             }
             let due_at = |t: f64| t <= last && (inclusive || t < t_end);
             let from = tr.t_s.len();
-            let recorded = record_lean(tr, net, &*stepper, plant, &mut rbuf[..n], next_out, rate, due_at);
+            let recorded = record_lean(
+                tr,
+                net,
+                &*stepper,
+                plant,
+                &mut rbuf[..n],
+                next_out,
+                rate,
+                due_at,
+                last.min(t_end),
+            );
             if columns == TraceColumns::Flows {
                 // After the lean columns, whose first failing sample is not recorded: the
                 // samples kept are those a full record keeps.
@@ -1026,7 +1039,8 @@ fn first_failing_near(from: u64, guess: u64, holds: impl Fn(u64) -> bool) -> u64
 }
 
 /// The samples of a [`TraceColumns::Indicators`] record from `next_out` on while `due` (at
-/// `rate` Hz), for [`Run::record_until`]: the times first, then the pressures column by
+/// `rate` Hz; `due` ends near `t_end_hint`, a guess that finds the count with two tests), for
+/// [`Run::record_until`]: the times first, then the pressures column by
 /// column ([`Stepper::interpolate_columns`]), then a running pump's power; the columns of the
 /// values held over the call ([`Held`]) catch up later. The same values as sample by sample,
 /// at a fraction of the work.
@@ -1040,20 +1054,21 @@ fn record_lean<S: Stepper>(
     next_out: &mut u64,
     rate: f64,
     due: impl Fn(f64) -> bool,
+    t_end_hint: f64,
 ) -> Result<(), SimError> {
     let atm = net.air.p_atm_pa;
     let from = tr.t_s.len();
     let first_out = *next_out;
-    // A local count, not `*next_out`, which the pushes would make the loop store every turn.
-    let mut k = first_out;
-    loop {
-        // `k as f64`, without the longer conversion of a u64 (the same value below 2^63).
-        let t = (k as i64) as f64 / rate;
-        if !due(t) {
-            break;
-        }
-        tr.t_s.push(t);
-        k += 1;
+    // The due samples first (two tests where the guess from the call's end is right), then
+    // their times in a loop without a test, whose divisions the compiler pairs. `k as f64`
+    // by way of i32 or i64, conversions without the longer one of a u64 (the same value).
+    let time = |k: u64| (k as i64) as f64 / rate;
+    let end = first_failing_near(first_out, (t_end_hint * rate) as u64 + 1, |k| due(time(k)));
+    if end <= i32::MAX as u64 {
+        tr.t_s
+            .extend((first_out as i32..end as i32).map(|k| f64::from(k) / rate));
+    } else {
+        tr.t_s.extend((first_out..end).map(time));
     }
     // Only the pressures: the trace records no quadrature.
     let n = buf.len();
