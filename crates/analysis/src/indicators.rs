@@ -248,7 +248,9 @@ pub fn indicators_over(
     let energized_valves_mean = energized_s / duration_s;
     let (valve_power_w, p_valve) = match (config.valve_power, record.valve_power_w()) {
         (ValvePower::Auto, Some(w)) => {
-            let integral = together.as_ref().map_or_else(|| series::integrate_held_f64(t, w, a, b), |x| x.held_f64);
+            let integral = together
+                .as_ref()
+                .map_or_else(|| series::integrate_held_f64(t, w, a, b), |x| x.held_f64);
             let mean = integral / duration_s;
             let per_valve = if energized_valves_mean > 0.0 {
                 mean / energized_valves_mean

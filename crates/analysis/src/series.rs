@@ -283,7 +283,11 @@ pub(crate) fn window_integrals(
     };
     let on_time = |h: &[bool], sum: f64, i: usize| {
         let (lo, hi) = (a.max(ts[i]), b.min(ts[i + 1]));
-        if hi > lo { sum + if h[i] { hi - lo } else { 0.0 } } else { sum }
+        if hi > lo {
+            sum + if h[i] { hi - lo } else { 0.0 }
+        } else {
+            sum
+        }
     };
     let mut lin = [0.0; 2];
     let mut left = [y0[first], y1[first]];
@@ -487,7 +491,9 @@ mod tests {
             .map(|i| i as f64 * 1.1e-3 + (i as f64 * 0.9).sin() * 2e-4)
             .collect();
         let p: Vec<f64> = (0..n).map(|i| 1.2e5 + 3e4 * (i as f64 * 0.031).sin()).collect();
-        let pw: Vec<f64> = (0..n).map(|i| if (i / 50) % 2 == 0 { 4.1 + 1e-3 * i as f64 } else { 0.0 }).collect();
+        let pw: Vec<f64> = (0..n)
+            .map(|i| if (i / 50) % 2 == 0 { 4.1 + 1e-3 * i as f64 } else { 0.0 })
+            .collect();
         let vw: Vec<f64> = (0..n).map(|i| 0.5 * ((i / 37) % 4) as f64).collect();
         let commands: Vec<Vec<bool>> = (0..17)
             .map(|k| (0..n).map(|i| (i / (3 + k)) % (k % 4 + 2) == 0).collect())
@@ -508,7 +514,11 @@ mod tests {
                 let bits = |x: f64| x.to_bits();
                 assert_eq!(bits(got.linear[0]), bits(integrate_linear(&t, &p, a, b)), "[{a}, {b}]");
                 assert_eq!(bits(got.linear[1]), bits(integrate_linear(&t, &pw, a, b)), "[{a}, {b}]");
-                assert_eq!(bits(got.held_f64), bits(integrate_held_f64(&t, &vw, a, b)), "[{a}, {b}]");
+                assert_eq!(
+                    bits(got.held_f64),
+                    bits(integrate_held_f64(&t, &vw, a, b)),
+                    "[{a}, {b}]"
+                );
                 assert_eq!(got.held.len(), count);
                 for (h, x) in hs.iter().zip(&got.held) {
                     assert_eq!(bits(*x), bits(integrate_held(&t, h, a, b)), "[{a}, {b}] of {count}");

@@ -147,3 +147,48 @@ fn a_lean_trace_is_the_full_trace_without_the_costly_columns() {
     }
     assert!(ta.passage_flow_kg_s.iter().all(|c| c.len() == 6001));
 }
+
+/// A run that records into an earlier trace's memory gives the trace a fresh run gives, to
+/// the bit and name for name, whatever that trace held (another network's columns, more of
+/// them, samples), for each kind of record; and it writes into that memory, not new memory.
+#[test]
+fn a_trace_recorded_into_an_earlier_one_s_memory_is_a_fresh_one() {
+    use airloop_engine::{Trace, TraceColumns, simulate_reusing};
+    let net = double_bellows_s14();
+    let spare = || {
+        let col = |k: usize| (0..k).map(|_| vec![-7.5; 50_000]).collect::<Vec<_>>();
+        Trace {
+            node_names: vec!["old".into(); 5],
+            valve_names: vec!["v".into(); 9],
+            t_s: vec![1.0; 50_000],
+            p_abs_pa: col(5),
+            volume_m3: col(5),
+            theta_rad: col(1),
+            gamma: col(9),
+            command: (0..9).map(|_| vec![true; 50_000]).collect(),
+            pump_on: vec![true; 50_000],
+            pump_power_w: vec![3.0; 50_000],
+            valve_power_w: vec![2.0; 50_000],
+            passage_flow_kg_s: col(11),
+            ..Trace::default()
+        }
+    };
+    for columns in [TraceColumns::All, TraceColumns::Indicators, TraceColumns::Flows] {
+        let opts = Options {
+            duration_s: 12.0,
+            record_hz: Some(1000.0),
+            record_from_s: 3.0,
+            trace_columns: columns,
+            ..Options::default()
+        };
+        let fresh = simulate(&net, &mut controller(Mechanism::Iear), &opts).unwrap();
+        let old = spare();
+        let memory = old.t_s.as_ptr();
+        let reused = simulate_reusing(&net, &mut controller(Mechanism::Iear), &opts, Some(old)).unwrap();
+        assert_same(&fresh, &reused);
+        let (a, b) = (fresh.trace.as_ref().unwrap(), reused.trace.as_ref().unwrap());
+        assert_eq!(format!("{a:?}"), format!("{b:?}"), "{columns:?}");
+        assert_eq!(a.len(), 9001);
+        assert_eq!(b.t_s.as_ptr(), memory, "the earlier trace's memory holds the times");
+    }
+}

@@ -20,6 +20,11 @@
 //! binary runs one case without criterion when `AIRLOOP_BENCH_PROFILE` is `engine`, `study`
 //! or `study_core` (`AIRLOOP_BENCH_RUNS` times, default 5), e.g.
 //! `AIRLOOP_BENCH_PROFILE=study valgrind --tool=callgrind target/release/deps/sweep-HASH`.
+//! Wall times on a machine whose neighbours come and go: `AIRLOOP_BENCH_PROFILE=ratio` times
+//! the three `per_run_60s` cases in turn and `scaling` the `ceiling` and `sweep` cases on 1 and
+//! 2 threads (and each grid run alone, with the best split of them on two threads), each the
+//! fastest of `AIRLOOP_BENCH_RUNS` interleaved rounds: the cost without the neighbours, under
+//! the same conditions for the cases compared.
 use airloop_control::Mechanism;
 use airloop_engine::reference::{controller, double_bellows_s14};
 use airloop_engine::{Options, simulate};
