@@ -211,21 +211,22 @@ fn check_len(column: &str, len: usize, expected: usize) -> Result<()> {
 }
 
 /// Of `y`: the least value (NaNs left out) and whether every value is finite, in a pass that
-/// the compiler vectorizes (four lanes without early exit; `v·0` is NaN for a non-finite `v`).
-/// The checks of a valid record's columns are this pass; the error paths after it find the
-/// first offending sample.
+/// the compiler vectorizes (eight lanes without early exit, so that the lanes' chains of
+/// additions overlap; `v·0` is NaN for a non-finite `v`). The checks of a valid record's
+/// columns are this pass; the error paths after it find the first offending sample.
 fn least_and_finite(y: &[f64]) -> (f64, bool) {
-    let mut least = [f64::INFINITY; 4];
-    let mut zero = [0.0f64; 4];
-    let mut chunks = y.chunks_exact(4);
+    const LANES: usize = 8;
+    let mut least = [f64::INFINITY; LANES];
+    let mut zero = [0.0f64; LANES];
+    let mut chunks = y.chunks_exact(LANES);
     for c in &mut chunks {
-        for k in 0..4 {
+        for k in 0..LANES {
             least[k] = if c[k] < least[k] { c[k] } else { least[k] };
             zero[k] += c[k] * 0.0;
         }
     }
-    let mut m = least[0].min(least[1]).min(least[2].min(least[3]));
-    let mut z = (zero[0] + zero[1]) + (zero[2] + zero[3]);
+    let mut m = least.iter().fold(f64::INFINITY, |m, &x| m.min(x));
+    let mut z = zero.iter().sum::<f64>();
     for &v in chunks.remainder() {
         m = if v < m { v } else { m };
         z += v * 0.0;

@@ -482,8 +482,10 @@ mod tests {
     }
 
     /// The window's integrals in one pass are each function's own, to the bit: on uneven
-    /// times, for windows inside, across and beyond the samples, cut inside an interval, an
-    /// empty and a reversed one, a NaN bound, and for 0, 5 and 17 commands (beyond the mask).
+    /// times, for windows inside, across and beyond the samples and cut inside an interval,
+    /// for 0, 5 and 16 commands. An empty and a reversed window, a NaN bound and 17 commands
+    /// (beyond the mask) are handed to the functions alone: for those the test checks only
+    /// that they are (each function is held to the plain segment sum above).
     #[test]
     fn the_window_integrals_together_are_each_one_alone() {
         let n = 900;

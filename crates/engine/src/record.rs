@@ -74,7 +74,8 @@ impl Trace {
     pub fn recycled(mut self, net: &Network, samples: usize, derived: usize) -> Self {
         fn refill<T>(col: &mut Vec<T>, samples: usize) {
             col.clear();
-            col.reserve(samples);
+            // Exactly, as `with_capacity_of` reserves: `reserve` may double.
+            col.reserve_exact(samples);
         }
         fn refill_all<T>(cols: &mut Vec<Vec<T>>, k: usize, samples: usize) {
             cols.resize_with(k, Vec::new);

@@ -4,10 +4,9 @@ use airloop_analysis::{
 };
 use airloop_config::{ControllerSpec, Program, System};
 use airloop_control::{Mechanism, PumpHysteresis, StallConfig, Thresholds};
-use airloop_engine::{
-    Options, Outcome, RecordTail, SimError, StallReport, Trace, TraceColumns, simulate, simulate_reusing,
-};
+use airloop_engine::{Options, Outcome, RecordTail, SimError, StallReport, Trace, TraceColumns, simulate_reusing};
 use serde::Serialize;
+use std::cell::Cell;
 
 /// What a result row holds, as a sweep is asked for it (`airloop sweep --row`, Python
 /// `System.sweep(row=...)`): every field, or the core a design study reads
@@ -326,7 +325,7 @@ pub fn record_span_s(window_s: f64) -> f64 {
 
 /// Runs `exp` on `system` and computes its indicators over the trailing window.
 pub fn run(system: &System, exp: &Experiment) -> Result<RunResult, LabError> {
-    run_recording(system, exp, Recording::of(exp))
+    run_recording(system, exp, Recording::of(exp), None)
 }
 
 /// The row of [`run`], every field to the bit, for a caller that keeps nothing else (a
@@ -349,18 +348,24 @@ pub fn run_row(system: &System, exp: &Experiment) -> Result<ResultRow, LabError>
             },
         }
     };
-    run_recording(system, exp, recording).map(|r| {
+    // The spare is taken here, by a caller that keeps no trace, and not by `run`'s callers,
+    // whose result would carry up to `SPARE_MAX_BYTES` for a run of any size.
+    let spare = SPARE.try_with(Cell::take).ok().flatten();
+    run_recording(system, exp, recording, spare).map(|r| {
         if let Some(trace) = r.outcome.trace
             && trace.capacity_bytes() <= SPARE_MAX_BYTES
         {
-            SPARE.set(Some(trace));
+            // During the thread's teardown there is nothing to keep it for.
+            let _ = SPARE.try_with(|s| s.set(Some(trace)));
         }
         r.row
     })
 }
 
 /// The most record memory a thread keeps between row-only runs: several times a 60 s run's
-/// (about 5 MB with every column a full row reads), and little beside a machine's memory.
+/// (about 5 MB with every column a full row reads), and little beside a machine's memory. It
+/// is per thread and for the thread's life: a pool of many threads (a web server's) keeps up
+/// to this much in each that ran a row.
 const SPARE_MAX_BYTES: usize = 32 << 20;
 
 thread_local! {
@@ -370,7 +375,7 @@ thread_local! {
     /// give them back, which glibc does by returning the pages to the kernel, so that every
     /// run faulted its record's pages in afresh (about 265 faults, a tenth of a core run's
     /// time, and kernel work two threads contend for).
-    static SPARE: std::cell::Cell<Option<Trace>> = const { std::cell::Cell::new(None) };
+    static SPARE: Cell<Option<Trace>> = const { Cell::new(None) };
 }
 
 /// [`run`], with the record of a run without a full trace begun as late as the cycles allow
@@ -386,6 +391,7 @@ pub fn run_late_record(system: &System, exp: &Experiment) -> Result<RunResult, L
             late: true,
             ..Recording::of(exp)
         },
+        None,
     )
 }
 
@@ -413,7 +419,13 @@ impl Recording {
 }
 
 /// [`run`], recording as `recording` says.
-fn run_recording(system: &System, exp: &Experiment, recording: Recording) -> Result<RunResult, LabError> {
+/// `spare`: a trace whose memory the run records into ([`Trace::recycled`]).
+fn run_recording(
+    system: &System,
+    exp: &Experiment,
+    recording: Recording,
+    spare: Option<Trace>,
+) -> Result<RunResult, LabError> {
     let late = recording.late;
     if exp.custom && exp.thresholds(system) != system.controller.thresholds {
         // The list's conditions were resolved from the file's thresholds: a row labelled
@@ -448,7 +460,7 @@ fn run_recording(system: &System, exp: &Experiment, recording: Recording) -> Res
         .into());
     }
     if exp.full_trace || !late {
-        return run_with(system, exp, opts);
+        return run_with(system, exp, opts, spare);
     }
     // A row-only or core-only run records less: it begins once the cycles show how much of
     // the end the window needs (`run`'s full rows keep the record of `record_span_s`): the
@@ -457,7 +469,7 @@ fn run_recording(system: &System, exp: &Experiment, recording: Recording) -> Res
     // (+ half a cycle and 1 s for cycles that lengthen). Where the record turns out short,
     // the run is made again from `record_from_s` (deterministic: the same run).
     let static_from_s = opts.record_from_s;
-    let tailed = run_with(
+    let mut tailed = run_with(
         system,
         exp,
         Options {
@@ -469,11 +481,14 @@ fn run_recording(system: &System, exp: &Experiment, recording: Recording) -> Res
             }),
             ..opts.clone()
         },
+        spare,
     )?;
     if tail_covers(&tailed, static_from_s, record_hz) {
         return Ok(tailed);
     }
-    run_with(system, exp, opts)
+    // The short record's memory serves the run again.
+    let spare = tailed.outcome.trace.take();
+    run_with(system, exp, opts, spare)
 }
 
 /// Whether a run whose record began late gives the indicators of the record from
@@ -498,8 +513,7 @@ fn tail_covers(r: &RunResult, static_from_s: f64, record_hz: f64) -> bool {
 }
 
 /// [`run`] with its options decided.
-fn run_with(system: &System, exp: &Experiment, mut opts: Options) -> Result<RunResult, LabError> {
-    let spare = SPARE.take();
+fn run_with(system: &System, exp: &Experiment, mut opts: Options, spare: Option<Trace>) -> Result<RunResult, LabError> {
     let mut outcome = simulate_reusing(&system.network, &mut controller(system, exp)?, &opts, spare)?;
     if !exp.full_trace && opts.record_from_s > 0.0 && outcome.stall.is_none() {
         // A slow actuator's window is widened to its last cycles (below), which the record
@@ -509,7 +523,8 @@ fn run_with(system: &System, exp: &Experiment, mut opts: Options) -> Result<RunR
         if span > opts.duration_s - opts.record_from_s {
             opts.record_from_s = (opts.duration_s - span).max(0.0);
             opts.record_tail = None;
-            outcome = simulate(&system.network, &mut controller(system, exp)?, &opts)?;
+            let spare = outcome.trace.take();
+            outcome = simulate_reusing(&system.network, &mut controller(system, exp)?, &opts, spare)?;
         }
     }
     let mut row = ResultRow {
@@ -843,7 +858,7 @@ mod tests {
                 ..Experiment::from_system(&sys, m)
             };
             let tailed = run_late_record(&sys, &exp).unwrap();
-            let whole = run_with(&sys, &exp, static_opts(&sys, &exp)).unwrap();
+            let whole = run_with(&sys, &exp, static_opts(&sys, &exp), None).unwrap();
             let (a, b) = (&tailed.row, &whole.row);
             assert!(
                 a.steady && a.frequency_hz > 0.3 && a.energy_mwh_per_cycle > 0.0,
@@ -944,10 +959,10 @@ mod tests {
             }),
             ..opts.clone()
         };
-        let r = run_with(&sys, &exp, short).unwrap();
+        let r = run_with(&sys, &exp, short, None).unwrap();
         assert!(r.outcome.trace.as_ref().unwrap().t_s[0] > 51.0);
         assert!(!tail_covers(&r, opts.record_from_s, 1000.0));
-        let full = run_with(&sys, &exp, opts.clone()).unwrap();
+        let full = run_with(&sys, &exp, opts.clone(), None).unwrap();
         assert!(tail_covers(&full, opts.record_from_s, 1000.0));
     }
 

@@ -90,6 +90,7 @@ pub trait Stepper {
     /// `cols`) is scratch for a method without a column form. A record takes its samples'
     /// pressures so, in one pass per component rather than one call per sample.
     fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>]) {
+        debug_assert_eq!(buf.len(), cols.len(), "scratch for every column");
         for &t in ts {
             self.interpolate(t, buf);
             for (col, &x) in cols.iter_mut().zip(buf.iter()) {
@@ -100,7 +101,8 @@ pub trait Stepper {
     /// Bounds `(lo, hi)` on component `i` of the continuous extension over the last step:
     /// every value [`interpolate`](Self::interpolate) gives for it, at any time, lies in
     /// them (rounding included). `None` where the method gives none. Sampled control reads
-    /// them to pass over the samples of a step where no watched condition can hold.
+    /// them to pass over the samples of a step where no watched condition can hold, and a
+    /// lean record to skip its test of pressures that cannot be other than finite and positive.
     fn enclosure(&self, _i: usize) -> Option<(f64, f64)> {
         None
     }
