@@ -216,41 +216,32 @@ pub fn indicators_over(
     }
     let duration_s = b - a;
     let frequency_hz = window.cycles as f64 / duration_s;
-    // A simulated record's integrals in one pass ([`series::window_integrals`]): the same
-    // values as one at a time, to the bit.
+    // The window's integrals in one pass ([`series::window_integrals`]): the same values as
+    // one at a time, to the bit.
     let commands: Vec<&[bool]> = record.valves().iter().map(|(_, cmd)| cmd.as_slice()).collect();
-    let together = match (pump, record.pump_power_w(), config.valve_power, record.valve_power_w()) {
-        (PumpPower::Measured, Some(w), ValvePower::Auto, Some(vw)) => Some(series::window_integrals(
-            t,
-            a,
-            b,
-            [record.p_tank_abs_pa(), w],
-            vw,
-            &commands,
-        )),
+    let measured_pump = match pump {
+        PumpPower::Measured => record.pump_power_w(),
         _ => None,
     };
-    // The tank pressure and a measured pump power over the window in one pass (the same
-    // trapezoids as one at a time, to the bit).
-    let (tank_pressure_abs_pa, pump_energy_j) = match (&together, pump, record.pump_power_w()) {
-        (Some(w), ..) => (w.linear[0] / (b - a), Some(w.linear[1])),
-        (None, PumpPower::Measured, Some(w)) => {
-            let p = record.p_tank_abs_pa();
-            let [tank, pump] = series::integrate_linear_many(t, a, b, |i| [p[i], w[i]]);
-            (tank / (b - a), Some(pump))
-        }
-        _ => (record.mean_tank_pressure(a, b), None),
+    let measured_valves = match config.valve_power {
+        ValvePower::Auto => record.valve_power_w(),
+        ValvePower::PerValve => None,
     };
-    let energized_s: f64 = match &together {
-        Some(w) => w.held.iter().sum(),
-        None => commands.iter().map(|cmd| series::integrate_held(t, cmd, a, b)).sum(),
-    };
+    let sums = series::window_integrals(
+        t,
+        a,
+        b,
+        record.p_tank_abs_pa(),
+        measured_pump,
+        measured_valves,
+        &commands,
+    );
+    let tank_pressure_abs_pa = sums.tank / (b - a);
+    let pump_energy_j = sums.pump;
+    let energized_s: f64 = sums.energized.iter().sum();
     let energized_valves_mean = energized_s / duration_s;
-    let (valve_power_w, p_valve) = match (config.valve_power, record.valve_power_w()) {
-        (ValvePower::Auto, Some(w)) => {
-            let integral = together
-                .as_ref()
-                .map_or_else(|| series::integrate_held_f64(t, w, a, b), |x| x.held_f64);
+    let (valve_power_w, p_valve) = match sums.valve_power {
+        Some(integral) => {
             let mean = integral / duration_s;
             let per_valve = if energized_valves_mean > 0.0 {
                 mean / energized_valves_mean
@@ -259,7 +250,7 @@ pub fn indicators_over(
             };
             (mean, per_valve)
         }
-        _ => (energized_valves_mean * p_valve, p_valve),
+        None => (energized_valves_mean * p_valve, p_valve),
     };
     let pump_power_w = match pump_energy_j {
         Some(e) => e / (b - a),

@@ -88,14 +88,39 @@ fn sum_split(
     let Some([head, mid, tail]) = split(t, a, b) else {
         return sum_over_segments(t, a, b, segment);
     };
-    let edge = |sum: f64, i: usize| {
-        let lo = a.max(t[i]);
-        let hi = b.min(t[i + 1]);
-        if hi > lo { sum + segment(i, lo, hi) } else { sum }
-    };
-    let sum = head.fold(0.0, edge);
+    let sum = head.fold(0.0, |sum, i| edge(t, a, b, sum, i, &segment));
     let sum = inner(&mid, sum);
-    tail.fold(sum, edge)
+    tail.fold(sum, |sum, i| edge(t, a, b, sum, i, &segment))
+}
+
+/// `sum` plus `segment` over interval `i`'s overlap with `[a, b]`, if they overlap: the edge
+/// intervals of [`sum_split`]'s runs.
+#[inline(always)]
+fn edge(t: &[f64], a: f64, b: f64, sum: f64, i: usize, segment: impl Fn(usize, f64, f64) -> f64) -> f64 {
+    let lo = a.max(t[i]);
+    let hi = b.min(t[i + 1]);
+    if hi > lo { sum + segment(i, lo, hi) } else { sum }
+}
+
+/// The trapezoid from `y0` to `y1` over a whole interval of length `dt`: `lerp_on` at weights
+/// 0 and 1, term by term ([`split`] says why that is the general rule's value).
+#[inline(always)]
+fn whole_trapezoid(y0: f64, y1: f64, dt: f64) -> f64 {
+    let d = y1 - y0;
+    0.5 * ((y0 + 0.0 * d) + (y0 + 1.0 * d)) * dt
+}
+
+/// [`integrate_held`]'s segment: the time the held boolean `h` is true on `[lo, hi]` of
+/// interval `i`.
+#[inline(always)]
+fn on_time(h: &[bool], i: usize, lo: f64, hi: f64) -> f64 {
+    if h[i] { hi - lo } else { 0.0 }
+}
+
+/// [`integrate_held_f64`]'s segment: the held `y` over `[lo, hi]` of interval `i`.
+#[inline(always)]
+fn rect(y: &[f64], i: usize, lo: f64, hi: f64) -> f64 {
+    y[i] * (hi - lo)
 }
 
 /// ∫_a^b y dt for `y` linear between samples (trapezoidal rule).
@@ -103,9 +128,7 @@ pub(crate) fn integrate_linear(t: &[f64], y: &[f64], a: f64, b: f64) -> f64 {
     let trapezoid = |i, lo, hi| 0.5 * (lerp_on(t, y, i, lo) + lerp_on(t, y, i, hi)) * (hi - lo);
     sum_split(t, a, b, trapezoid, |inner, mut sum| {
         for ((t0, t1), (y0, y1)) in pairs(t, y, inner) {
-            // lerp_on at weights 0 and 1.
-            let d = y1 - y0;
-            sum += 0.5 * ((y0 + 0.0 * d) + (y0 + 1.0 * d)) * (t1 - t0);
+            sum += whole_trapezoid(y0, y1, t1 - t0);
         }
         sum
     })
@@ -175,10 +198,8 @@ pub(crate) fn integrate_linear_many_sparse<const K: usize>(
         }
         let right = sample(i + 1);
         let dt = t[i + 1] - t[i];
-        // lerp_on at weights 0 and 1, term by term.
         for j in 0..K {
-            let d = right[j] - left[j];
-            sum[j] += 0.5 * ((left[j] + 0.0 * d) + (left[j] + 1.0 * d)) * dt;
+            sum[j] += whole_trapezoid(left[j], right[j], dt);
         }
         left = right;
         left_zero = left.iter().all(|&y| y == 0.0);
@@ -219,50 +240,80 @@ fn add_trapezoids<const K: usize>(
 pub(crate) fn integrate_held(t: &[f64], h: &[bool], a: f64, b: f64) -> f64 {
     // The intervals where `h` is false add +0 (the sum, ≥ +0, is the same to the bit) or are
     // passed over: a valve is closed most of a cycle.
-    let on_time = |i: usize, lo: f64, hi: f64| if h[i] { hi - lo } else { 0.0 };
-    sum_split(t, a, b, on_time, |inner, mut sum| {
-        for ((t0, t1), (on, _)) in pairs(t, h, inner) {
-            if on {
-                sum += t1 - t0;
+    sum_split(
+        t,
+        a,
+        b,
+        |i, lo, hi| on_time(h, i, lo, hi),
+        |inner, mut sum| {
+            for ((t0, t1), (on, _)) in pairs(t, h, inner) {
+                if on {
+                    sum += t1 - t0;
+                }
             }
-        }
-        sum
-    })
+            sum
+        },
+    )
 }
 
 /// The window integrals of a record's indicators, each as its own function gives it.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct WindowIntegrals {
-    /// [`integrate_linear`] of the two linear signals (the tank pressure, the pump power).
-    pub linear: [f64; 2],
-    /// [`integrate_held_f64`] of the held signal (the valves' power).
-    pub held_f64: f64,
+    /// [`integrate_linear`] of the tank pressure.
+    pub tank: f64,
+    /// [`integrate_linear`] of the pump power, where one was given.
+    pub pump: Option<f64>,
+    /// [`integrate_held_f64`] of the valves' power, where one was given.
+    pub valve_power: Option<f64>,
     /// [`integrate_held`] of each command.
-    pub held: Vec<f64>,
+    pub energized: Vec<f64>,
 }
 
 /// Most commands [`window_integrals`] takes in its one pass (a bit each in a `u16`).
 const WINDOW_COMMANDS: usize = 16;
 
-/// [`integrate_linear_many`] of `linear`, [`integrate_held_f64`] of `held_f64` and
+/// [`integrate_linear`] of `tank` and of `pump`, [`integrate_held_f64`] of `valve_power` and
 /// [`integrate_held`] of each of `held` over `[a, b]`, each to the bit, in one pass over the
 /// middle run of [`split`]: each sum adds the same terms in the same order as alone, but the
 /// sums' chains of additions (each waits for the one before) are in flight together rather
 /// than one pass after another. The commands go first into a bit mask per sample, a pass
-/// that vectorizes. Beyond 16 commands, or for a window the general rule must take, each
-/// function on its own.
+/// that vectorizes. A signal not given is integrated as the tank pressure and dropped, so
+/// that every record takes the one pass. Beyond 16 commands, or for a window the general
+/// rule must take, each function on its own.
 pub(crate) fn window_integrals(
+    t: &[f64],
+    a: f64,
+    b: f64,
+    tank: &[f64],
+    pump: Option<&[f64]>,
+    valve_power: Option<&[f64]>,
+    held: &[&[bool]],
+) -> WindowIntegrals {
+    let (pump_w, valve_w) = (pump.unwrap_or(tank), valve_power.unwrap_or(tank));
+    let ([tank_int, pump_int], valve_int, energized) = held_and_linear(t, a, b, [tank, pump_w], valve_w, held);
+    WindowIntegrals {
+        tank: tank_int,
+        pump: pump.map(|_| pump_int),
+        valve_power: valve_power.map(|_| valve_int),
+        energized,
+    }
+}
+
+/// The sums of [`window_integrals`].
+fn held_and_linear(
     t: &[f64],
     a: f64,
     b: f64,
     linear: [&[f64]; 2],
     held_f64: &[f64],
     held: &[&[bool]],
-) -> WindowIntegrals {
-    let alone = || WindowIntegrals {
-        linear: integrate_linear_many(t, a, b, |i| [linear[0][i], linear[1][i]]),
-        held_f64: integrate_held_f64(t, held_f64, a, b),
-        held: held.iter().map(|h| integrate_held(t, h, a, b)).collect(),
+) -> ([f64; 2], f64, Vec<f64>) {
+    let alone = || {
+        (
+            integrate_linear_many(t, a, b, |i| [linear[0][i], linear[1][i]]),
+            integrate_held_f64(t, held_f64, a, b),
+            held.iter().map(|h| integrate_held(t, h, a, b)).collect(),
+        )
     };
     if t.len() < 2 || b <= a || held.len() > WINDOW_COMMANDS {
         return alone();
@@ -276,19 +327,8 @@ pub(crate) fn window_integrals(
     let n = t.len();
     let (y0, y1) = (&linear[0][..n], &linear[1][..n]);
     let (w, ts) = (&held_f64[..n], &t[..n]);
-    // `sum_split`'s edges of the held integrands.
-    let rect = |sum: f64, i: usize| {
-        let (lo, hi) = (a.max(ts[i]), b.min(ts[i + 1]));
-        if hi > lo { sum + w[i] * (hi - lo) } else { sum }
-    };
-    let on_time = |h: &[bool], sum: f64, i: usize| {
-        let (lo, hi) = (a.max(ts[i]), b.min(ts[i + 1]));
-        if hi > lo {
-            sum + if h[i] { hi - lo } else { 0.0 }
-        } else {
-            sum
-        }
-    };
+    let rects_over = |sum, i| edge(ts, a, b, sum, i, |i, lo, hi| rect(w, i, lo, hi));
+    let on_over = |h: &[bool], sum, i| edge(ts, a, b, sum, i, |i, lo, hi| on_time(h, i, lo, hi));
     let mut lin = [0.0; 2];
     let mut left = [y0[first], y1[first]];
     for i in head.clone() {
@@ -296,10 +336,10 @@ pub(crate) fn window_integrals(
         add_trapezoids(&mut lin, &left, &right, ts, i, a, b);
         left = right;
     }
-    let mut rects = head.clone().fold(0.0, rect);
+    let mut rects = head.clone().fold(0.0, rects_over);
     let mut on = [0.0; WINDOW_COMMANDS];
     for (s, h) in on.iter_mut().zip(held) {
-        *s = head.clone().fold(0.0, |sum, i| on_time(h, sum, i));
+        *s = head.clone().fold(0.0, |sum, i| on_over(h, sum, i));
     }
     let mut mask = vec![0u16; mid.len()];
     for (k, h) in held.iter().enumerate() {
@@ -310,10 +350,8 @@ pub(crate) fn window_integrals(
     for (i, &m) in mid.clone().zip(&mask) {
         let dt = ts[i + 1] - ts[i];
         let right = [y0[i + 1], y1[i + 1]];
-        // lerp_on at weights 0 and 1, term by term (as `integrate_linear_many_sparse`).
         for j in 0..2 {
-            let d = right[j] - left[j];
-            lin[j] += 0.5 * ((left[j] + 0.0 * d) + (left[j] + 1.0 * d)) * dt;
+            lin[j] += whole_trapezoid(left[j], right[j], dt);
         }
         left = right;
         rects += w[i] * dt;
@@ -328,28 +366,29 @@ pub(crate) fn window_integrals(
         add_trapezoids(&mut lin, &left, &right, ts, i, a, b);
         left = right;
     }
-    let held_f64 = tail.clone().fold(rects, rect);
-    let held = on
+    let rects = tail.clone().fold(rects, rects_over);
+    let energized = on
         .iter()
         .zip(held)
-        .map(|(&s, h)| tail.clone().fold(s, |sum, i| on_time(h, sum, i)))
+        .map(|(&s, h)| tail.clone().fold(s, |sum, i| on_over(h, sum, i)))
         .collect();
-    WindowIntegrals {
-        linear: lin,
-        held_f64,
-        held,
-    }
+    (lin, rects, energized)
 }
 
 /// ∫_a^b y dt for `y` held from its sample to the next (a quantity that follows held commands).
 pub(crate) fn integrate_held_f64(t: &[f64], y: &[f64], a: f64, b: f64) -> f64 {
-    let rect = |i: usize, lo: f64, hi: f64| y[i] * (hi - lo);
-    sum_split(t, a, b, rect, |inner, mut sum| {
-        for ((t0, t1), (y0, _)) in pairs(t, y, inner) {
-            sum += y0 * (t1 - t0);
-        }
-        sum
-    })
+    sum_split(
+        t,
+        a,
+        b,
+        |i, lo, hi| rect(y, i, lo, hi),
+        |inner, mut sum| {
+            for ((t0, t1), (y0, _)) in pairs(t, y, inner) {
+                sum += y0 * (t1 - t0);
+            }
+            sum
+        },
+    )
 }
 
 /// ∫_a^b h·y dt for a held boolean gate `h` times a linear signal `y`.
@@ -512,21 +551,35 @@ mod tests {
                 (f64::NAN, 0.4),
                 (0.1, f64::INFINITY),
             ] {
-                let got = window_integrals(&t, a, b, [&p, &pw], &vw, &hs);
+                let got = window_integrals(&t, a, b, &p, Some(&pw), Some(&vw), &hs);
                 let bits = |x: f64| x.to_bits();
-                assert_eq!(bits(got.linear[0]), bits(integrate_linear(&t, &p, a, b)), "[{a}, {b}]");
-                assert_eq!(bits(got.linear[1]), bits(integrate_linear(&t, &pw, a, b)), "[{a}, {b}]");
+                assert_eq!(bits(got.tank), bits(integrate_linear(&t, &p, a, b)), "[{a}, {b}]");
                 assert_eq!(
-                    bits(got.held_f64),
-                    bits(integrate_held_f64(&t, &vw, a, b)),
+                    got.pump.map(bits),
+                    Some(bits(integrate_linear(&t, &pw, a, b))),
                     "[{a}, {b}]"
                 );
-                assert_eq!(got.held.len(), count);
-                for (h, x) in hs.iter().zip(&got.held) {
+                assert_eq!(
+                    got.valve_power.map(bits),
+                    Some(bits(integrate_held_f64(&t, &vw, a, b))),
+                    "[{a}, {b}]"
+                );
+                assert_eq!(got.energized.len(), count);
+                for (h, x) in hs.iter().zip(&got.energized) {
                     assert_eq!(bits(*x), bits(integrate_held(&t, h, a, b)), "[{a}, {b}] of {count}");
                 }
+                // Without the powers: the same tank pressure and commands, no power.
+                let bare = window_integrals(&t, a, b, &p, None, None, &hs);
+                assert_eq!(
+                    (bits(bare.tank), bare.pump, bare.valve_power),
+                    (bits(got.tank), None, None)
+                );
+                assert_eq!(bare.energized, got.energized);
                 if (a, b) == (0.01234, 0.5) && count == 5 {
-                    assert!(got.held.iter().all(|x| *x > 0.03) && got.linear[1] > 0.5, "{got:?}");
+                    assert!(
+                        got.energized.iter().all(|x| *x > 0.03) && got.pump > Some(0.5),
+                        "{got:?}"
+                    );
                 }
             }
         }

@@ -46,25 +46,7 @@ impl Trace {
     /// the state (volumes, θ, Γ, flows): none for a record that leaves them empty, whose
     /// memory is then only what it fills.
     pub fn with_capacity_of(net: &Network, samples: usize, derived: usize) -> Self {
-        let col = || Vec::with_capacity(samples);
-        let cols = |k: usize| (0..k).map(|_| col()).collect::<Vec<_>>();
-        let derived_cols = |k: usize| (0..k).map(|_| Vec::with_capacity(derived)).collect::<Vec<_>>();
-        Trace {
-            node_names: net.nodes.iter().map(|n| n.name.clone()).collect(),
-            valve_names: net.valves.iter().map(|v| v.name.clone()).collect(),
-            actuator_names: net.actuators.iter().map(|a| a.name.clone()).collect(),
-            passage_names: net.passages.iter().map(|p| p.name.clone()).collect(),
-            t_s: col(),
-            p_abs_pa: cols(net.nodes.len()),
-            volume_m3: derived_cols(net.nodes.len()),
-            theta_rad: derived_cols(net.actuators.len()),
-            gamma: derived_cols(net.valves.len()),
-            command: (0..net.valves.len()).map(|_| Vec::with_capacity(samples)).collect(),
-            pump_on: Vec::with_capacity(samples),
-            pump_power_w: col(),
-            valve_power_w: col(),
-            passage_flow_kg_s: derived_cols(net.passages.len()),
-        }
+        Trace::default().recycled(net, samples, derived)
     }
 
     /// [`Trace::with_capacity_of`] in the memory of `self`: every column emptied, as many
@@ -74,7 +56,7 @@ impl Trace {
     pub fn recycled(mut self, net: &Network, samples: usize, derived: usize) -> Self {
         fn refill<T>(col: &mut Vec<T>, samples: usize) {
             col.clear();
-            // Exactly, as `with_capacity_of` reserves: `reserve` may double.
+            // Exactly what is asked (`reserve` may double): the caller bounds `samples`.
             col.reserve_exact(samples);
         }
         fn refill_all<T>(cols: &mut Vec<Vec<T>>, k: usize, samples: usize) {

@@ -429,10 +429,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                     TraceColumns::All | TraceColumns::Flows => samples,
                     TraceColumns::Indicators => 0,
                 };
-                match spare {
-                    Some(t) => t.recycled(net, samples, derived),
-                    None => Trace::with_capacity_of(net, samples, derived),
-                }
+                spare.unwrap_or_default().recycled(net, samples, derived)
             }),
             next_out: opts
                 .record_hz
@@ -1127,26 +1124,12 @@ fn record_lean<S: Stepper>(
     result
 }
 
-/// The first sample from `from` on at which a column is not finite and positive, if any: a
-/// pass per column that the compiler vectorizes (four lanes without early exit; `x·0` is NaN
-/// for an infinite or NaN `x`), then a search only in a column that fails it.
+/// The first sample from `from` on at which a column is not finite and positive, if any
+/// (`x·0` is NaN for an infinite or NaN `x`). Off the hot path: a step whose enclosures
+/// prove its pressures usable (Dormand–Prince's, nearly every step) is not searched.
 fn first_unusable(cols: &[Vec<f64>], from: usize) -> Option<usize> {
     let usable = |x: f64| x > 0.0 && x * 0.0 == 0.0;
-    let all_usable = |y: &[f64]| {
-        let (mut least, mut zero) = ([f64::INFINITY; 4], [0.0f64; 4]);
-        let mut chunks = y.chunks_exact(4);
-        for c in &mut chunks {
-            for k in 0..4 {
-                least[k] = if c[k] < least[k] { c[k] } else { least[k] };
-                zero[k] += c[k] * 0.0;
-            }
-        }
-        let least = least[0].min(least[1]).min(least[2].min(least[3]));
-        let zero = (zero[0] + zero[1]) + (zero[2] + zero[3]);
-        least > 0.0 && zero == 0.0 && chunks.remainder().iter().all(|&x| usable(x))
-    };
     cols.iter()
-        .filter(|c| !all_usable(&c[from..]))
         .filter_map(|c| c[from..].iter().position(|&x| !usable(x)).map(|j| from + j))
         .min()
 }
@@ -1323,8 +1306,7 @@ mod tests {
         }
     }
 
-    /// The first sample at which any column is not finite and positive, from `from` on, in
-    /// the vectorized lanes and in the remainder after them.
+    /// The first sample at which any column is not finite and positive, from `from` on.
     #[test]
     fn the_first_unusable_sample_is_found_in_any_column() {
         let good = || vec![1e5; 23];

@@ -43,6 +43,36 @@ fn study_run(sys: &airloop_config::System, exp: &Experiment) -> u64 {
     row.cycles
 }
 
+/// The 7-point p_high sweep of DIDO and IEAR on the Double Bellows, with its full-row and
+/// core-row bases: what `sweep` and `scaling` time.
+fn sweep_case() -> (airloop_config::System, SweepGrid, Experiment, Experiment) {
+    let sys = airloop_config::load("double_bellows").expect("embedded system");
+    let grid = SweepGrid {
+        mechanisms: vec![Mechanism::Dido, Mechanism::Iear],
+        p_high_pa: vec![50e3, 60e3, 70e3, 75e3, 80e3, 90e3, 100e3],
+        dp_pa: vec![10e3],
+    };
+    let full = Experiment::from_system(&sys, Mechanism::Dido);
+    let core = Experiment {
+        core_only: true,
+        ..full.clone()
+    };
+    (sys, grid, full, core)
+}
+
+fn pool(threads: usize) -> rayon::ThreadPool {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("thread pool")
+}
+
+/// The machine's ceiling: 14 equal engine runs on the current pool; their cycles.
+fn ceiling_runs(net: &airloop_model::Network, opts: &Options) -> u64 {
+    use rayon::prelude::*;
+    (0..14).into_par_iter().map(|_| engine_run(net, opts)).sum()
+}
+
 fn per_run(c: &mut Criterion) {
     let net = double_bellows_s14();
     let opts = Options::default();
@@ -63,25 +93,12 @@ fn per_run(c: &mut Criterion) {
 }
 
 fn sweep_bench(c: &mut Criterion) {
-    let sys = airloop_config::load("double_bellows").expect("embedded system");
-    let grid = SweepGrid {
-        mechanisms: vec![Mechanism::Dido, Mechanism::Iear],
-        p_high_pa: vec![50e3, 60e3, 70e3, 75e3, 80e3, 90e3, 100e3],
-        dp_pa: vec![10e3],
-    };
-    let base = Experiment::from_system(&sys, Mechanism::Dido);
+    let (sys, grid, base, core) = sweep_case();
     let mut g = c.benchmark_group("sweep");
     g.sample_size(10);
-    let core = Experiment {
-        core_only: true,
-        ..base.clone()
-    };
     for (row, base) in [("", &base), ("_core", &core)] {
         for threads in [1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .build()
-                .expect("thread pool");
+            let pool = pool(threads);
             let name = format!("double_bellows_7x2_60s_{threads}_threads{row}");
             g.bench_function(name, |b| {
                 b.iter(|| {
@@ -98,14 +115,10 @@ fn sweep_bench(c: &mut Criterion) {
     let mut g = c.benchmark_group("ceiling");
     g.sample_size(10);
     for threads in [1, 2] {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .expect("thread pool");
+        let pool = pool(threads);
         g.bench_function(format!("engine_14_runs_{threads}_threads"), |b| {
             b.iter(|| {
-                use rayon::prelude::*;
-                let cycles: u64 = pool.install(|| (0..14).into_par_iter().map(|_| engine_run(&net, &opts)).sum());
+                let cycles = pool.install(|| ceiling_runs(&net, &opts));
                 assert_eq!(cycles % 14, 0);
                 cycles
             })
@@ -156,29 +169,10 @@ fn interleaved_ratio(
 /// turn, `rounds` rounds, printing each one's fastest round and the 1 → 2 thread ratios
 /// (the interleaved fastest, as [`interleaved_ratio`], for a noisy machine).
 fn interleaved_scaling(rounds: usize) {
-    use rayon::prelude::*;
     use std::time::Instant;
-    let sys = airloop_config::load("double_bellows").expect("embedded system");
-    let grid = SweepGrid {
-        mechanisms: vec![Mechanism::Dido, Mechanism::Iear],
-        p_high_pa: vec![50e3, 60e3, 70e3, 75e3, 80e3, 90e3, 100e3],
-        dp_pa: vec![10e3],
-    };
-    let full = Experiment::from_system(&sys, Mechanism::Dido);
-    let core = Experiment {
-        core_only: true,
-        ..full.clone()
-    };
+    let (sys, grid, full, core) = sweep_case();
     let (net, opts) = (double_bellows_s14(), Options::default());
-    let pools: Vec<rayon::ThreadPool> = [1, 2]
-        .iter()
-        .map(|&n| {
-            rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()
-                .expect("thread pool")
-        })
-        .collect();
+    let pools = [pool(1), pool(2)];
     let cases = ["ceiling", "sweep core", "sweep full"];
     let mut best = [[f64::INFINITY; 2]; 3];
     for _ in 0..rounds {
@@ -187,8 +181,7 @@ fn interleaved_scaling(rounds: usize) {
                 let start = Instant::now();
                 pool.install(|| match c {
                     0 => {
-                        let cycles: u64 = (0..14).into_par_iter().map(|_| engine_run(&net, &opts)).sum();
-                        std::hint::black_box(cycles);
+                        std::hint::black_box(ceiling_runs(&net, &opts));
                     }
                     1 => assert_eq!(sweep(&sys, &grid, &core, &|| {}).len(), 14),
                     _ => assert_eq!(sweep(&sys, &grid, &full, &|| {}).len(), 14),

@@ -11,7 +11,7 @@ use std::cell::Cell;
 /// What a result row holds, as a sweep is asked for it (`airloop sweep --row`, Python
 /// `System.sweep(row=...)`): every field, or the core a design study reads
 /// ([`Experiment::core_only`]). The choice is the cost of a run: the full row evaluates the flow
-/// laws, the volume model and the exergy rates at every sample of the window, about 2.1× the
+/// laws, the volume model and the exergy rates at every sample of the window, about 2.5× the
 /// engine's own cost on the §14 case; the core row about 1.2× (docs/decisions/integrator.md).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum RowContent {

@@ -1,5 +1,6 @@
 use super::{
     ERR_FLOOR, OdeSystem, StepControl, StepError, Stepper, Tolerances, Work, adapt, error_norm_of, initial_step,
+    interpolate_each,
 };
 
 // Dormand–Prince 5(4) tableau (Hairer, Nørsett & Wanner, Table II.5.2).
@@ -345,17 +346,10 @@ impl Stepper for Dopri5 {
     }
 
     fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>]) {
-        debug_assert_eq!(buf.len(), cols.len(), "scratch for every column");
         let h = self.t - self.t_prev;
         if h <= 0.0 || cols.len() > self.m {
             // A copy of the state, or quadratures formed on demand: the sample-wise form.
-            for &t in ts {
-                self.interpolate(t, buf);
-                for (col, &x) in cols.iter_mut().zip(buf.iter()) {
-                    col.push(x);
-                }
-            }
-            return;
+            return interpolate_each(self, ts, buf, cols);
         }
         // `s` and `1 − s` as `interpolate` forms them, a chunk at a time; then each
         // component's Horner form over the chunk, a loop the compiler vectorizes.
@@ -424,6 +418,20 @@ mod tests {
         }
     }
 
+    /// A Dormand–Prince stepper started on a smooth [`Swing`] (steps up to 0.05 s, at least
+    /// `h_min_s`).
+    fn swinging(h_min_s: f64) -> (Dopri5, Swing) {
+        let tol = Tolerances {
+            rtol: 1e-6,
+            h_max_s: 0.05,
+            h_min_s,
+        };
+        let mut st = Dopri5::new(3, tol);
+        let mut sys = Swing::smooth();
+        st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        (st, sys)
+    }
+
     /// [`Swing`], saying that its right-hand side reads the pressures only (it does).
     struct CoupledSwing(Swing);
 
@@ -478,14 +486,7 @@ mod tests {
     /// quadrature (the sample-wise form).
     #[test]
     fn the_column_form_is_the_sample_form_to_the_bit() {
-        let tol = Tolerances {
-            rtol: 1e-6,
-            h_max_s: 0.05,
-            h_min_s: 1e-12,
-        };
-        let mut st = Dopri5::new(3, tol);
-        let mut sys = Swing::smooth();
-        st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        let (mut st, mut sys) = swinging(1e-12);
         let check = |st: &Dopri5, ts: &[f64], width: usize| {
             let mut cols = vec![vec![-1.0]; width];
             let mut buf = vec![0.0; width];
@@ -522,14 +523,7 @@ mod tests {
     /// bound adds their magnitudes; a useless bound would be far wider).
     #[test]
     fn the_enclosure_holds_every_interpolated_value() {
-        let tol = Tolerances {
-            rtol: 1e-6,
-            h_max_s: 0.05,
-            h_min_s: 1e-12,
-        };
-        let mut st = Dopri5::new(3, tol);
-        let mut sys = Swing::smooth();
-        st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        let (mut st, mut sys) = swinging(1e-12);
         // Right after a reset: the state itself.
         for i in 0..3 {
             assert_eq!(st.enclosure(i), Some((st.y()[i], st.y()[i])));
@@ -566,14 +560,7 @@ mod tests {
     /// failed: the attempts write none of what it reads.
     #[test]
     fn a_failed_step_leaves_the_last_steps_dense_output() {
-        let tol = Tolerances {
-            rtol: 1e-6,
-            h_max_s: 0.05,
-            h_min_s: 1e-3,
-        };
-        let mut st = Dopri5::new(3, tol);
-        let mut sys = Swing::smooth();
-        st.reset(&mut sys, 0.0, &[1e5, 2e5, 0.0]).unwrap();
+        let (mut st, mut sys) = swinging(1e-3);
         for _ in 0..5 {
             st.step(&mut sys, 2.0).unwrap();
         }

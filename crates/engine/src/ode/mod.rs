@@ -90,13 +90,7 @@ pub trait Stepper {
     /// `cols`) is scratch for a method without a column form. A record takes its samples'
     /// pressures so, in one pass per component rather than one call per sample.
     fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>]) {
-        debug_assert_eq!(buf.len(), cols.len(), "scratch for every column");
-        for &t in ts {
-            self.interpolate(t, buf);
-            for (col, &x) in cols.iter_mut().zip(buf.iter()) {
-                col.push(x);
-            }
-        }
+        interpolate_each(self, ts, buf, cols)
     }
     /// Bounds `(lo, hi)` on component `i` of the continuous extension over the last step:
     /// every value [`interpolate`](Self::interpolate) gives for it, at any time, lies in
@@ -107,6 +101,18 @@ pub trait Stepper {
         None
     }
     fn work(&self) -> Work;
+}
+
+/// [`Stepper::interpolate_columns`] sample by sample: the form of a method without a column
+/// form, and of Dormand–Prince where it has none (a zero-length step, quadratures).
+pub(crate) fn interpolate_each<S: Stepper + ?Sized>(st: &S, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>]) {
+    debug_assert_eq!(buf.len(), cols.len(), "scratch for every column");
+    for &t in ts {
+        st.interpolate(t, buf);
+        for (col, &x) in cols.iter_mut().zip(buf.iter()) {
+            col.push(x);
+        }
+    }
 }
 
 /// Weighted RMS norm of an error estimate (Hairer, Nørsett & Wanner, II.4).
