@@ -351,18 +351,20 @@ impl Stepper for Dopri5 {
             // A copy of the state, or quadratures formed on demand: the sample-wise form.
             return interpolate_each(self, ts, buf, cols);
         }
-        // `s` and `1 − s` as `interpolate` forms them, a chunk at a time; then each
-        // component's Horner form over the chunk, a loop the compiler vectorizes.
-        const CHUNK: usize = 64;
-        let (mut s, mut s1) = ([0.0; CHUNK], [0.0; CHUNK]);
+        // `s` as `interpolate` forms it, a chunk at a time; then each component's Horner
+        // form over the chunk, a loop the compiler vectorizes. A step records about 20
+        // samples: a chunk of 32 (and `1 − s` formed in the loop, as `interpolate` does) keeps
+        // the array's zeroing at every call small (64 of `s` and of `1 − s` had been a
+        // 1 kB `memset` a call).
+        const CHUNK: usize = 32;
+        let mut s = [0.0; CHUNK];
         for chunk in ts.chunks(CHUNK) {
             let c = chunk.len();
-            for ((sj, s1j), &t) in s.iter_mut().zip(s1.iter_mut()).zip(chunk) {
+            for (sj, &t) in s.iter_mut().zip(chunk) {
                 *sj = ((t - self.t_prev) / h).clamp(0.0, 1.0);
-                *s1j = 1.0 - *sj;
             }
             for (col, r) in cols.iter_mut().zip(&self.rcont) {
-                col.extend(s[..c].iter().zip(&s1[..c]).map(|(&s, &s1)| dense(r, s, s1)));
+                col.extend(s[..c].iter().map(|&s| dense(r, s, 1.0 - s)));
             }
         }
     }
