@@ -535,11 +535,9 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
     /// Records trace samples with times before `t_end` (or up to it, if `inclusive`).
     fn record_until(&mut self, t_end: f64, inclusive: bool) -> Result<(), SimError> {
         let Some(rate) = self.opts.record_hz else { return Ok(()) };
-        let last = self.opts.duration_s.min(t_end);
-        let due = |k: u64| {
-            let t = k as f64 / rate;
-            t <= last && (inclusive || t < t_end)
-        };
+        let due_at = Due::new(self.opts.duration_s, t_end, inclusive);
+        let last = due_at.last;
+        let due = |k: u64| due_at.holds(k as f64 / rate);
         if !due(self.next_out) {
             return Ok(());
         }
@@ -601,25 +599,8 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                     valve_w: valve_w(applied),
                 });
             }
-            let due_at = |t: f64| t <= last && (inclusive || t < t_end);
-            // The first sample not due: past `last` (up to it inclusive) or at `t_end`.
-            let end_guess = if inclusive || last < t_end {
-                ((last * rate).floor() as u64).saturating_add(1)
-            } else {
-                (t_end * rate).ceil() as u64
-            };
             let from = tr.t_s.len();
-            let recorded = record_lean(
-                tr,
-                net,
-                &*stepper,
-                plant,
-                &mut rbuf[..n],
-                next_out,
-                rate,
-                due_at,
-                end_guess,
-            );
+            let recorded = record_lean(tr, net, &*stepper, plant, &mut rbuf[..n], next_out, rate, due_at);
             if columns == TraceColumns::Flows {
                 // After the lean columns, whose first failing sample is not recorded: the
                 // samples kept are those a full record keeps.
@@ -1040,8 +1021,44 @@ fn first_failing_near(from: u64, guess: u64, holds: impl Fn(u64) -> bool) -> u64
     first_failing(k, holds)
 }
 
+/// Which samples a call of [`Run::record_until`] records: those at or before `last` (the
+/// call's end, or the run's if that comes first), and only before the call's end `t_end`
+/// unless the call is `inclusive`.
+#[derive(Clone, Copy, Debug)]
+struct Due {
+    last: f64,
+    t_end: f64,
+    inclusive: bool,
+}
+
+impl Due {
+    fn new(duration_s: f64, t_end: f64, inclusive: bool) -> Due {
+        Due {
+            last: duration_s.min(t_end),
+            t_end,
+            inclusive,
+        }
+    }
+
+    #[inline(always)]
+    fn holds(&self, t: f64) -> bool {
+        t <= self.last && (self.inclusive || t < self.t_end)
+    }
+
+    /// A guess at the first sample at `rate` Hz not due, right unless the division of a
+    /// sample's time rounds across `last` or `t_end`: the one after `last` where that is
+    /// recorded, else the one at `t_end`. Saturating, for a `last` beyond any sample.
+    fn end_guess(&self, rate: f64) -> u64 {
+        if self.inclusive || self.last < self.t_end {
+            ((self.last * rate).floor() as u64).saturating_add(1)
+        } else {
+            (self.t_end * rate).ceil() as u64
+        }
+    }
+}
+
 /// The samples of a [`TraceColumns::Indicators`] record from `next_out` on while `due` (at
-/// `rate` Hz; `end_guess`, the first sample not due if right, finds the count with two tests), for
+/// `rate` Hz; [`Due::end_guess`] finds their count with two tests where it is right), for
 /// [`Run::record_until`]: the times first, then the pressures column by
 /// column ([`Stepper::interpolate_columns`]), then a running pump's power; the columns of the
 /// values held over the call ([`Held`]) catch up later. The same values as sample by sample,
@@ -1055,8 +1072,7 @@ fn record_lean<S: Stepper>(
     buf: &mut [f64],
     next_out: &mut u64,
     rate: f64,
-    due: impl Fn(f64) -> bool,
-    end_guess: u64,
+    due: Due,
 ) -> Result<(), SimError> {
     let atm = net.air.p_atm_pa;
     let from = tr.t_s.len();
@@ -1065,7 +1081,7 @@ fn record_lean<S: Stepper>(
     // their times in a loop without a test, whose divisions the compiler pairs. `k as f64`
     // by way of i32 or i64, conversions without the longer one of a u64 (the same value).
     let time = |k: u64| (k as i64) as f64 / rate;
-    let end = first_failing_near(first_out, end_guess, |k| due(time(k)));
+    let end = first_failing_near(first_out, due.end_guess(rate), |k| due.holds(time(k)));
     if end <= i32::MAX as u64 {
         tr.t_s
             .extend((first_out as i32..end as i32).map(|k| f64::from(k) / rate));
@@ -1389,18 +1405,9 @@ mod tests {
             let mut tr = Trace::with_capacity_of(&net, 64, 0);
             let mut buf = vec![0.0; net.nodes.len()];
             let mut next_out = 100u64;
-            let due = |t: f64| t < 0.120;
-            let r = record_lean(
-                &mut tr,
-                &net,
-                stepper,
-                &mut plant,
-                &mut buf,
-                &mut next_out,
-                rate,
-                due,
-                120,
-            );
+            // Samples before 0.120 s, of a run that goes on.
+            let due = Due::new(60.0, 0.120, false);
+            let r = record_lean(&mut tr, &net, stepper, &mut plant, &mut buf, &mut next_out, rate, due);
             (r, tr, next_out)
         };
         let (ok, tr, next) = record(&Scripted {
