@@ -25,7 +25,8 @@
 //! 2 threads (with 14 equal study runs, their record at 1 kHz and at 100 Hz, and each grid run
 //! alone, with the best split of them on two threads), each the
 //! fastest of `AIRLOOP_BENCH_RUNS` interleaved rounds: the cost without the neighbours, under
-//! the same conditions for the cases compared.
+//! the same conditions for the cases compared (`ratio` also gives the median of each round's
+//! own ratio, whose cases ran within a few tens of ms of each other).
 use airloop_control::Mechanism;
 use airloop_engine::reference::{controller, double_bellows_s14};
 use airloop_engine::{Options, simulate};
@@ -145,8 +146,12 @@ fn interleaved_ratio(
         ..exp.clone()
     };
     let mut best = [f64::INFINITY; 3];
+    // Each round's own ratios too: its cases ran within a few tens of ms of each other, so a
+    // neighbour that comes and goes between rounds moves both sides of a round's ratio.
+    let mut paired = [Vec::new(), Vec::new()];
     for _ in 0..rounds {
-        for (i, b) in best.iter_mut().enumerate() {
+        let mut round = [0.0; 3];
+        for (i, (b, r)) in best.iter_mut().zip(round.iter_mut()).enumerate() {
             let start = Instant::now();
             for _ in 0..20 {
                 std::hint::black_box(match i {
@@ -155,14 +160,24 @@ fn interleaved_ratio(
                     _ => study_run(sys, exp),
                 });
             }
-            *b = b.min(start.elapsed().as_secs_f64() / 20.0);
+            *r = start.elapsed().as_secs_f64() / 20.0;
+            *b = b.min(*r);
         }
+        paired[0].push(round[1] / round[0]);
+        paired[1].push(round[2] / round[0]);
     }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
     let [e, c, f] = best.map(|x| x * 1e3);
     println!(
-        "fastest of {rounds} rounds of 20: engine {e:.3} ms, study_core {c:.3} ms ({:.3}x), study {f:.3} ms ({:.3}x)",
+        "fastest of {rounds} rounds of 20: engine {e:.3} ms, study_core {c:.3} ms ({:.3}x), study {f:.3} ms ({:.3}x); \
+         median of the rounds' own ratios: study_core {:.3}x, study {:.3}x",
         c / e,
-        f / e
+        f / e,
+        median(&mut paired[0]),
+        median(&mut paired[1])
     );
 }
 
