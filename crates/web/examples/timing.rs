@@ -77,10 +77,12 @@ fn main() {
         line += &format!(", lab::run_late_record {ms:.1} ms");
         println!("{line}");
     }
-    for hz in [200.0, 50.0, 1000.0] {
-        let req = serde_json::json!({"toml": text, "trace_hz": hz}).to_string();
-        let mut len = 0;
-        let ms = mean_ms(n, || len = airloop_web::api::simulate(&req).len());
-        println!("api::simulate (DIDO + IEAR), trace_hz {hz}: {ms:.1} ms, {len} bytes");
+    for row in ["full", "core"] {
+        for hz in [200.0, 50.0, 1000.0] {
+            let req = serde_json::json!({"toml": text, "trace_hz": hz, "row": row}).to_string();
+            let mut len = 0;
+            let ms = mean_ms(n, || len = airloop_web::api::simulate(&req).len());
+            println!("api::simulate (DIDO + IEAR), {row} rows, trace_hz {hz}: {ms:.1} ms, {len} bytes");
+        }
     }
 }

@@ -162,9 +162,18 @@ struct Request {
     /// Sweeps only: a list of pressures, or `{"from", "to", "step"}`.
     #[serde(default)]
     p_high: Option<Value>,
-    /// Sweeps only: `"full"` (every field, the default) or `"core"` (`airloop sweep --row`).
+    /// `"full"` (every field, the default) or `"core"` (`airloop sweep --row`): a sweep's
+    /// rows, or a simulation's runs.
     #[serde(default)]
     row: Option<String>,
+}
+
+/// The request's `row`: full rows unless it says `core`.
+fn row_content(req: &Request) -> Result<RowContent, ApiError> {
+    match &req.row {
+        Some(row) => row.parse().map_err(|e: String| ApiError::at("row", e)),
+        None => Ok(RowContent::Full),
+    }
 }
 
 fn parse_request(req_json: &str) -> Result<Request, ApiError> {
@@ -641,14 +650,9 @@ fn simulate_runs(req_json: &str) -> Result<(Prepared, f64, Results), ApiError> {
             "p_high is the axis of a sweep (sweep_size, sweep_point); to simulate at another p_high, set \"controller.p_high\"",
         ));
     }
-    if req.row.is_some() {
-        return Err(ApiError::at(
-            "row",
-            "row chooses a sweep's rows (sweep_size, sweep_point); a simulation's runs always give every field",
-        ));
-    }
     let hz = trace_hz(&req)?;
-    let p = prepare(&req, false)?;
+    let mut p = prepare(&req, false)?;
+    p.base.core_only = row_content(&req)?.core_only();
     // The runs of `airloop compare` (lab::compare: the base with each mechanism in turn).
     let exps: Vec<Experiment> = if p.mechanisms.is_empty() {
         vec![p.base.clone()]
@@ -674,8 +678,10 @@ fn simulate_runs(req_json: &str) -> Result<(Prepared, f64, Results), ApiError> {
 /// integrator's interpolant, so what is recorded does not change the run). So the row comes
 /// from that run, and the plot from its record and a second run of the same simulation up to
 /// where that record begins, recorded at `hz`: together about half the work of the whole
-/// trace at the indicators' rate, thinned afterwards. At that rate (the CSV download) the
-/// whole trace is the one run needed. A file that sets its own record rate or start
+/// trace at the indicators' rate, thinned afterwards. A core row's record holds no Γ (nor the
+/// volumes and flows whose evaluation at every sample is most of a full record's cost), so its
+/// plot is a second run of the whole simulation at `hz`: the same samples at the same times,
+/// the same values. At that rate (the CSV download) the whole trace is the one run needed. A file that sets its own record rate or start
 /// (`[simulation] record_rate`, `record_from`) has the command line compute its indicators
 /// from that record instead: it runs as the command line does.
 fn page_run(system: &System, exp: &Experiment, hz: f64) -> (Result<RunResult, LabError>, Option<Trace>) {
@@ -692,14 +698,16 @@ fn page_run(system: &System, exp: &Experiment, hz: f64) -> (Result<RunResult, La
     }
     let windowed = Experiment {
         full_trace: false,
-        core_only: false,
         ..exp.clone()
     };
     let mut r = airloop_lab::run_late_record(system, &windowed);
     let trace = match r.as_mut() {
-        // A stalled run's record may hold nothing of the stall: its plot is run whole.
+        // A stalled run's record may hold nothing of the stall, and a core row's holds no Γ:
+        // their plot is run whole.
         Ok(res) => {
-            let late = res.stall().is_none().then(|| res.outcome.trace.take()).flatten();
+            let late = (res.stall().is_none() && !exp.core_only)
+                .then(|| res.outcome.trace.take())
+                .flatten();
             plot_trace(system, exp, hz, late)
         }
         Err(_) => None,
@@ -856,10 +864,7 @@ fn prepare_sweep(req_json: &str) -> Result<Sweep, ApiError> {
     let req = parse_request(req_json)?;
     trace_hz(&req)?;
     let mut p = prepare(&req, true)?;
-    if let Some(row) = &req.row {
-        let content: RowContent = row.parse().map_err(|e: String| ApiError::at("row", e))?;
-        p.base.core_only = content.core_only();
-    }
+    p.base.core_only = row_content(&req)?.core_only();
     let label = label_of(&req).to_string();
     let grid = SweepGrid {
         mechanisms: p.mechanisms,

@@ -200,8 +200,8 @@ fn sweep_points_are_the_lab_s_sweep_rows() {
 }
 
 /// `"row": "core"`, as the page asks for its f and e curves: the lab's core rows, every field
-/// to the bit (the exergy and Figure S1 ones null, as JSON writes NaN); a bad value, or a row
-/// asked of `simulate`, is refused naming the field.
+/// to the bit (the exergy and Figure S1 ones null, as JSON writes NaN); a bad value is refused
+/// naming the field.
 #[test]
 fn core_sweep_points_are_the_lab_s_core_rows() {
     let mut req = json!({"toml": db_text(), "mechanisms": ["iear"], "duration_s": 30,
@@ -234,8 +234,62 @@ fn core_sweep_points_are_the_lab_s_core_rows() {
     let bad: Value = serde_json::from_str(&api::sweep_size(&req.to_string())).unwrap();
     assert_eq!(bad["error"]["path"], "row", "{bad}");
     assert!(bad["error"]["message"].as_str().unwrap().contains("'lean'"), "{bad}");
-    let sim = json!({"toml": db_text(), "mechanisms": ["dido"], "duration_s": 5, "row": "core"});
-    let refused: Value = serde_json::from_str(&api::simulate(&sim.to_string())).unwrap();
+}
+
+/// `simulate` with `"row": "core"`, as the page asks for its table: each run's row is the
+/// full answer's with the exergy and Figure S1 fields null, every other field the same text
+/// (the same f64), and the trace the same to the last digit, though the core run plots from
+/// one run at the trace's rate rather than joining two; for the default trace rate, a low
+/// one, the CSV's 1 kHz (a whole trace), and a stall. A bad value is refused naming the
+/// field.
+#[test]
+fn a_core_simulation_is_the_full_one_without_the_exergy_and_figure_s1_fields() {
+    let stalled = db_at_p_high("400 kPa");
+    for (toml, hz) in [
+        (db_text(), None),
+        (db_text(), Some(50.0)),
+        (db_text(), Some(1000.0)),
+        (stalled.as_str(), None),
+    ] {
+        let mut req = json!({"toml": toml, "mechanisms": ["dido", "iear"], "duration_s": 30});
+        if let Some(hz) = hz {
+            req["trace_hz"] = json!(hz);
+        }
+        let full = call(api::simulate, &req);
+        req["row"] = json!("core");
+        let core = call(api::simulate, &req);
+        assert_eq!(full["ok"], true, "{full}");
+        assert_eq!(core["ok"], true, "{core}");
+        for (f, c) in full["runs"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(core["runs"].as_array().unwrap())
+        {
+            let what = format!("{} at {hz:?} Hz", f["mechanism"]);
+            assert_eq!(f["trace"], c["trace"], "{what}: the plotted trace");
+            assert!(f["trace"]["t_s"].as_array().is_some_and(|t| t.len() > 10), "{what}");
+            assert_eq!(f["error"], c["error"], "{what}");
+            let (Some(fr), Some(cr)) = (f["row"].as_object(), c["row"].as_object()) else {
+                assert_eq!(f["stall"], true, "{what}: a run without a row stalled");
+                assert_eq!(c["stall"], true, "{what}");
+                continue;
+            };
+            assert_eq!(fr.keys().collect::<Vec<_>>(), cr.keys().collect::<Vec<_>>(), "{what}");
+            for (key, v) in fr {
+                if key.starts_with("exergy") || key == "actuator_volume_ml" || key == "speed_indicator_ml_per_s" {
+                    assert!(cr[key].is_null(), "{what}: {key} = {}", cr[key]);
+                } else {
+                    // serde_json reads the shortest text exactly for these (written by Rust).
+                    assert_eq!(&cr[key], v, "{what}: {key}");
+                }
+            }
+            assert!(fr.keys().any(|k| k.starts_with("exergy")) && !fr["exergy_supplied_mwh_per_cycle"].is_null());
+        }
+        assert_eq!(full["vs_dido"], core["vs_dido"]);
+    }
+    let sim = json!({"toml": db_text(), "mechanisms": ["dido"], "duration_s": 5, "row": "lean"});
+    let refused = call(api::simulate, &sim);
     assert_eq!(refused["error"]["path"], "row", "{refused}");
 }
 

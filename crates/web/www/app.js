@@ -493,7 +493,9 @@ function simulateSoon(ev) {
     showError({ message: "choose at least one mechanism" });
     return;
   }
-  queued = { req: buildRequest(), seq: ++seq, t0: ev && ev.timeStamp ? ev.timeStamp : performance.now() };
+  // The table shows the paper's indicators only: core rows, the same digits at about half the
+  // work of a full row (no exergy account, no Figure S1, and one run per mechanism for the plot).
+  queued = { req: buildRequest({ row: "core" }), seq: ++seq, t0: ev && ev.timeStamp ? ev.timeStamp : performance.now() };
   window.airloop.seq = seq;
   pump();
 }
@@ -890,7 +892,7 @@ async function downloadCsv() {
   if (!state.last) return;
   const mech = state.view;
   setStatus(`simulating ${mechLabel(mech)} again at 1 kHz for the CSV…`, "busy");
-  const req = buildRequest({ mechanisms: [mech], trace_hz: 1000 });
+  const req = buildRequest({ mechanisms: [mech], trace_hz: 1000, row: "core" });
   const res = await simEngine.call("simulate", { req: JSON.stringify(req) });
   const run = res.ok && res.runs.find((r) => r.trace);
   if (!run) {
