@@ -681,9 +681,10 @@ fn simulate_runs(req_json: &str) -> Result<(Prepared, f64, Results), ApiError> {
 /// trace at the indicators' rate, thinned afterwards. A core row's record holds no Γ (nor the
 /// volumes and flows whose evaluation at every sample is most of a full record's cost), so its
 /// plot is a second run of the whole simulation at `hz`: the same samples at the same times,
-/// the same values. At that rate (the CSV download) the whole trace is the one run needed. A file that sets its own record rate or start
-/// (`[simulation] record_rate`, `record_from`) has the command line compute its indicators
-/// from that record instead: it runs as the command line does.
+/// the same values. At that rate (the CSV download) the whole trace is the one run needed. A
+/// file that sets its own record rate or start (`[simulation] record_rate`, `record_from`) has
+/// the command line compute its indicators from that record instead: it runs as the command
+/// line does.
 fn page_run(system: &System, exp: &Experiment, hz: f64) -> (Result<RunResult, LabError>, Option<Trace>) {
     let o = &exp.options;
     let cli_record = o.record_hz.is_none_or(|r| r == exp.indicator_rate_hz) && o.record_from_s == 0.0;

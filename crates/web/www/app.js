@@ -493,8 +493,9 @@ function simulateSoon(ev) {
     showError({ message: "choose at least one mechanism" });
     return;
   }
-  // The table shows the paper's indicators only: core rows, the same digits at about half the
-  // work of a full row (no exergy account, no Figure S1, and one run per mechanism for the plot).
+  // The table shows the paper's indicators only: core rows, the same digits and the same plot
+  // at about half the work of a full row (no exergy account, no Figure S1, and no volumes,
+  // flows, θ or Γ at every sample of the indicators' record).
   queued = { req: buildRequest({ row: "core" }), seq: ++seq, t0: ev && ev.timeStamp ? ev.timeStamp : performance.now() };
   window.airloop.seq = seq;
   pump();
