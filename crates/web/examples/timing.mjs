@@ -12,8 +12,11 @@ await mod.default({ module_or_path: readFileSync(join(pkg, "airloop_web_bg.wasm"
 
 const systems = JSON.parse(mod.systems());
 const db = JSON.parse(mod.system_toml(systems[0].name));
-for (const trace_hz of (process.env.HZ ?? "200,50").split(",").map(Number)) {
-  const req = JSON.stringify({ toml: db.toml, label: db.label, trace_hz });
+// Full rows (the API's default) and core rows (what the page asks for).
+for (const [row, trace_hz] of ["full", "core"].flatMap((row) =>
+  (process.env.HZ ?? "200,50").split(",").map((hz) => [row, Number(hz)]),
+)) {
+  const req = JSON.stringify({ toml: db.toml, label: db.label, trace_hz, row });
   let out;
   const n = 5;
   const t0 = performance.now();
@@ -24,7 +27,7 @@ for (const trace_hz of (process.env.HZ ?? "200,50").split(",").map(Number)) {
   const parse_ms = performance.now() - t1;
   const rows = parsed.runs.map((r) => `${r.mechanism} f=${r.row.frequency_hz} e=${r.row.energy_mwh_per_cycle}`);
   console.log(
-    `wasm simulate (${parsed.runs.length} runs, trace_hz ${trace_hz}): ${ms.toFixed(1)} ms, ` +
+    `wasm simulate (${parsed.runs.length} runs, ${row} rows, trace_hz ${trace_hz}): ${ms.toFixed(1)} ms, ` +
       `${out.length} bytes, JSON.parse ${parse_ms.toFixed(1)} ms; ${rows.join("; ")}`,
   );
 }
