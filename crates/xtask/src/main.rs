@@ -709,3 +709,55 @@ fn main() -> ExitCode {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::root;
+
+    /// The lines of README.md's "Two commands" block, comments and blank lines left out.
+    fn readme_commands() -> Vec<String> {
+        let readme = std::fs::read_to_string(root().join("README.md")).expect("README.md");
+        let section = readme
+            .split("\n## Two commands")
+            .nth(1)
+            .expect("README.md has a \"Two commands\" section");
+        let block = section
+            .split("```sh\n")
+            .nth(1)
+            .and_then(|b| b.split("\n```").next())
+            .expect("the section has a ```sh block");
+        block
+            .lines()
+            .map(|l| l.split('#').next().unwrap_or("").trim().to_string())
+            .filter(|l| !l.is_empty())
+            .collect()
+    }
+
+    /// `.ci/run` ends by running README.md's test command (the block's second line) as
+    /// written, after the formatting and lint checks, so that what CI runs is what the README
+    /// tells a user to run.
+    #[test]
+    fn the_ci_script_runs_the_readme_s_test_command() {
+        let commands = readme_commands();
+        assert_eq!(commands.len(), 2, "README.md's Two commands block: {commands:?}");
+        let test = &commands[1];
+        assert_eq!(test, "cargo xtask test", "the test command cargo xtask implements");
+        let ci = std::fs::read_to_string(root().join(".ci/run")).expect(".ci/run");
+        let run: Vec<&str> = ci
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with('#'))
+            .collect();
+        assert_eq!(run.last(), Some(&test.as_str()), ".ci/run's last command: {run:?}");
+        let at = |cmd: &str| run.iter().position(|l| l.starts_with(cmd));
+        let (fmt, clippy) = (at("cargo fmt"), at("cargo clippy"));
+        assert!(
+            fmt.is_some() && clippy.is_some() && fmt < clippy && clippy < Some(run.len() - 1),
+            "fmt, then clippy, then the tests: {run:?}"
+        );
+        assert!(
+            run.iter().any(|l| l.contains("-D warnings")),
+            "clippy denies warnings: {run:?}"
+        );
+    }
+}
