@@ -406,6 +406,13 @@ pub(crate) fn integrate_held_times_linear(t: &[f64], h: &[bool], y: &[f64], a: f
 mod tests {
     use super::*;
 
+    /// `n` uneven sample times: steps of `dt`, each moved by `wobble·sin(freq·i)`.
+    fn uneven(n: usize, dt: f64, freq: f64, wobble: f64) -> Vec<f64> {
+        (0..n)
+            .map(|i| i as f64 * dt + (i as f64 * freq).sin() * wobble)
+            .collect()
+    }
+
     /// Without the divisions inside the window, the integral is the one with them, bit for
     /// bit: on uneven times, on partial windows, whole ones and windows beyond the samples;
     /// and so are the held integrals.
@@ -450,9 +457,7 @@ mod tests {
     /// samples (where `lerp_on` at an interval's right end is not exactly the sample).
     #[test]
     fn many_signals_at_once_equal_one_at_a_time_exactly() {
-        let t: Vec<f64> = (0..200)
-            .map(|i| (i as f64 * 0.37).sin() * 0.1 + i as f64 * 0.013)
-            .collect();
+        let t = uneven(200, 0.013, 0.37, 0.1);
         let y1: Vec<f64> = t.iter().map(|x| (x * 7.1).cos() * 3.3e-4).collect();
         let y2: Vec<f64> = t.iter().map(|x| x.exp() - 1.7).collect();
         for (a, b) in [(0.1234, 2.01), (-1.0, 5.0), (0.5, 0.5004), (3.0, 1.0)] {
@@ -469,9 +474,7 @@ mod tests {
     #[test]
     fn passing_over_zero_runs_changes_no_bit() {
         let n = 600;
-        let t: Vec<f64> = (0..n)
-            .map(|i| i as f64 * 1e-3 + (i as f64 * 0.37).sin() * 1e-4)
-            .collect();
+        let t = uneven(n, 1e-3, 0.37, 1e-4);
         // Runs of zeros 1, 2, 3, … samples long between runs of flow.
         let zero = |i: usize| ((i as f64).sqrt() as usize).is_multiple_of(2);
         let y: Vec<[f64; 3]> = (0..n)
@@ -510,9 +513,7 @@ mod tests {
 
     #[test]
     fn the_held_integral_is_the_segment_sum_to_the_bit() {
-        let t: Vec<f64> = (0..500)
-            .map(|i| i as f64 * 1.3e-3 + (i as f64 * 0.7).sin() * 1e-4)
-            .collect();
+        let t = uneven(500, 1.3e-3, 0.7, 1e-4);
         let h: Vec<bool> = (0..500).map(|i| (i / 7) % 3 == 0).collect();
         for (a, b) in [(0.01234, 0.5), (-1.0, 9.0), (0.2, 0.2003)] {
             let plain = sum_over_segments(&t, a, b, |i, lo, hi| if h[i] { hi - lo } else { 0.0 });
@@ -528,9 +529,7 @@ mod tests {
     #[test]
     fn the_window_integrals_together_are_each_one_alone() {
         let n = 900;
-        let t: Vec<f64> = (0..n)
-            .map(|i| i as f64 * 1.1e-3 + (i as f64 * 0.9).sin() * 2e-4)
-            .collect();
+        let t = uneven(n, 1.1e-3, 0.9, 2e-4);
         let p: Vec<f64> = (0..n).map(|i| 1.2e5 + 3e4 * (i as f64 * 0.031).sin()).collect();
         let pw: Vec<f64> = (0..n)
             .map(|i| if (i / 50) % 2 == 0 { 4.1 + 1e-3 * i as f64 } else { 0.0 })
