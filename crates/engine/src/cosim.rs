@@ -154,8 +154,8 @@ impl Stepper for AnyStepper {
     fn interpolate(&self, t: f64, out: &mut [f64]) {
         dispatch!(self, s => s.interpolate(t, out))
     }
-    fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>]) {
-        dispatch!(self, s => s.interpolate_columns(ts, buf, cols))
+    fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>], kept: &[bool]) {
+        dispatch!(self, s => s.interpolate_columns(ts, buf, cols, kept))
     }
     fn enclosure(&self, i: usize) -> Option<(f64, f64)> {
         dispatch!(self, s => s.enclosure(i))

@@ -120,6 +120,13 @@ pub struct Options {
     /// Which columns the trace fills (all by default).
     #[serde(skip)]
     pub trace_columns: TraceColumns,
+    /// The nodes whose pressures a [`TraceColumns::Indicators`] record keeps, besides the
+    /// pumps' (its pump power reads them); the other nodes' columns stay empty. `None`: every
+    /// node's. A design study's row reads the tank's pressure and no chamber's, and
+    /// interpolating them was a sixth of its recording (docs/decisions/integrator.md). Any other
+    /// columns' records need every pressure and refuse a selection.
+    #[serde(skip)]
+    pub record_pressures: Option<Vec<usize>>,
     /// Lets the record begin later than `record_from_s`, once the cycles show how much of the
     /// end a trailing window needs ([`RecordTail`]). `None`: from `record_from_s`.
     #[serde(skip)]
@@ -142,6 +149,7 @@ impl Default for Options {
             keep_cycle_times: true,
             limits: Limits::default(),
             trace_columns: TraceColumns::All,
+            record_pressures: None,
             record_tail: None,
             progress: Progress::default(),
         }
@@ -375,6 +383,8 @@ pub(crate) struct Run<'a, C, S> {
     pub(crate) recording: bool,
     /// What a lean record's held columns hold since they last caught up ([`Held`]).
     pub(crate) held: Option<Held>,
+    /// Whether the record keeps each node's pressure ([`Options::record_pressures`]).
+    pub(crate) kept: Vec<bool>,
 }
 
 /// The values a lean record ([`TraceColumns::Indicators`]) holds from sample to sample while
@@ -446,6 +456,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             periods: 0,
             recording: false,
             held: None,
+            kept: kept_pressures(net, opts),
         }
     }
 
@@ -575,6 +586,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
             next_out,
             rbuf,
             held,
+            kept,
             ..
         } = self;
         let tr = trace.as_mut().expect("trace exists when recording");
@@ -600,7 +612,7 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                 });
             }
             let from = tr.t_s.len();
-            let recorded = record_lean(tr, net, &*stepper, plant, &mut rbuf[..n], next_out, rate, due_at);
+            let recorded = record_lean(tr, net, &*stepper, plant, &mut rbuf[..n], kept, next_out, rate, due_at);
             if columns == TraceColumns::Flows {
                 // After the lean columns, whose first failing sample is not recorded: the
                 // samples kept are those a full record keeps.
@@ -789,6 +801,21 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                 valves: self.net.valves.len(),
                 nodes: n,
             });
+        }
+        if let Some(chosen) = &self.opts.record_pressures {
+            if self.opts.trace_columns != TraceColumns::Indicators {
+                return Err(SimError::Options(format!(
+                    "record_pressures = {chosen:?}: a choice of nodes applies to an indicators record \
+                     (trace_columns = Indicators), not to {:?}, whose columns read every pressure",
+                    self.opts.trace_columns
+                )));
+            }
+            if let Some(&i) = chosen.iter().find(|&&i| i >= n) {
+                return Err(SimError::Options(format!(
+                    "record_pressures = {chosen:?}: node {i} is not one of this network's {n} nodes (0 to {})",
+                    n.saturating_sub(1)
+                )));
+            }
         }
         for (i, node) in self.net.nodes.iter().enumerate() {
             self.ybuf[i] = node.p0_abs_pa;
@@ -1059,7 +1086,7 @@ impl Due {
 
 /// The samples of a [`TraceColumns::Indicators`] record from `next_out` on while `due` (at
 /// `rate` Hz; [`Due::end_guess`] finds their count with two tests where it is right), for
-/// [`Run::record_until`]: the times first, then the pressures column by
+/// [`Run::record_until`]: the times first, then the pressures of the `kept` nodes column by
 /// column ([`Stepper::interpolate_columns`]), then a running pump's power; the columns of the
 /// values held over the call ([`Held`]) catch up later. The same values as sample by sample,
 /// at a fraction of the work.
@@ -1070,6 +1097,7 @@ fn record_lean<S: Stepper>(
     stepper: &S,
     plant: &mut Plant<'_>,
     buf: &mut [f64],
+    kept: &[bool],
     next_out: &mut u64,
     rate: f64,
     due: Due,
@@ -1090,14 +1118,14 @@ fn record_lean<S: Stepper>(
     }
     // Only the pressures: the trace records no quadrature.
     let n = buf.len();
-    stepper.interpolate_columns(&tr.t_s[from..], buf, &mut tr.p_abs_pa[..n]);
-    // A sample whose pressures are not all finite and positive gets the error the full
-    // record gives, where `dynamics::volumes` refuses it; the record ends before it. Where
-    // the step's enclosures hold every pressure above 0 and below ∞, no sample can be one:
-    // a call records a step's few samples, and the search's set-up would cost more than
+    stepper.interpolate_columns(&tr.t_s[from..], buf, &mut tr.p_abs_pa[..n], kept);
+    // A sample whose pressures (kept or not) are not all finite and positive gets the error
+    // the full record gives, where `dynamics::volumes` refuses it; the record ends before it.
+    // Where the step's enclosures hold every pressure above 0 and below ∞, no sample can be
+    // one: a call records a step's few samples, and the search's set-up would cost more than
     // the samples' own test.
     let mut result = Ok(());
-    let mut kept = tr.t_s.len();
+    let mut kept_samples = tr.t_s.len();
     let enclosed = (0..n).all(|i| {
         stepper
             .enclosure(i)
@@ -1105,13 +1133,10 @@ fn record_lean<S: Stepper>(
     });
     if !enclosed {
         let mut j = from;
-        while let Some(bad) = first_unusable(&tr.p_abs_pa[..n], j) {
-            for (x, col) in buf.iter_mut().zip(&tr.p_abs_pa) {
-                *x = col[bad];
-            }
+        while let Some(bad) = first_unusable(stepper, &tr.t_s, j, buf) {
             if let Err(e) = dynamics::volumes(net, tr.t_s[bad], buf, &mut plant.ws) {
                 result = Err(e.into());
-                kept = bad;
+                kept_samples = bad;
                 break;
             }
             // `volumes` refuses what `first_unusable` finds, so this is not reached today;
@@ -1119,35 +1144,61 @@ fn record_lean<S: Stepper>(
             j = bad + 1;
         }
     }
-    tr.t_s.truncate(kept);
+    tr.t_s.truncate(kept_samples);
     for col in &mut tr.p_abs_pa[..n] {
-        col.truncate(kept);
+        col.truncate(kept_samples);
     }
     if plant.pump_on {
         // As `dynamics::flows` sums it: from 0, pump by pump.
         let w0 = tr.pump_power_w.len();
-        tr.pump_power_w.resize(w0 + (kept - from), 0.0);
+        tr.pump_power_w.resize(w0 + (kept_samples - from), 0.0);
         let w = &mut tr.pump_power_w[w0..];
         for pump in &net.pumps {
             let p_in = match pump.inlet {
                 Port::Atmosphere => None,
-                Port::Node(i) => Some(&tr.p_abs_pa[i][from..kept]),
+                Port::Node(i) => Some(&tr.p_abs_pa[i][from..kept_samples]),
             };
-            pump.add_power_each(w, p_in, &tr.p_abs_pa[pump.outlet][from..kept], atm);
+            pump.add_power_each(w, p_in, &tr.p_abs_pa[pump.outlet][from..kept_samples], atm);
         }
     }
-    *next_out = first_out + (kept - from) as u64;
+    *next_out = first_out + (kept_samples - from) as u64;
     result
 }
 
-/// The first sample from `from` on at which a column is not finite and positive, if any
-/// (`x·0` is NaN for an infinite or NaN `x`). Off the hot path: a step whose enclosures
-/// prove its pressures usable (Dormand–Prince's, nearly every step) is not searched.
-fn first_unusable(cols: &[Vec<f64>], from: usize) -> Option<usize> {
+/// The first of the samples at `ts[from..]` at which a node's pressure is not finite and
+/// positive (`x·0` is NaN for an infinite or NaN `x`), if any, with every node's pressure
+/// there in `p`: [`Stepper::interpolate`] at each, the values the record's columns hold, and
+/// those of the nodes it does not keep. Off the hot path: a step whose enclosures prove its
+/// pressures usable (Dormand–Prince's, nearly every step) is not searched.
+fn first_unusable<S: Stepper>(stepper: &S, ts: &[f64], from: usize, p: &mut [f64]) -> Option<usize> {
     let usable = |x: f64| x > 0.0 && x * 0.0 == 0.0;
-    cols.iter()
-        .filter_map(|c| c[from..].iter().position(|&x| !usable(x)).map(|j| from + j))
-        .min()
+    (from..ts.len()).find(|&j| {
+        stepper.interpolate(ts[j], p);
+        !p.iter().all(|&x| usable(x))
+    })
+}
+
+/// Which nodes' pressures a record keeps ([`Options::record_pressures`]): the chosen ones and
+/// the pumps', or every one. An index beyond the network is [`Run::initial_state`]'s error.
+fn kept_pressures(net: &Network, opts: &Options) -> Vec<bool> {
+    let n = net.nodes.len();
+    let Some(chosen) = &opts.record_pressures else {
+        return vec![true; n];
+    };
+    let mut kept = vec![false; n];
+    let pumps = net.pumps.iter().flat_map(|p| {
+        let inlet = match p.inlet {
+            Port::Atmosphere => None,
+            Port::Node(i) => Some(i),
+        };
+        std::iter::once(p.outlet).chain(inlet)
+    });
+    for i in chosen.iter().copied().chain(pumps) {
+        if let Some(k) = kept.get_mut(i) {
+            *k = true;
+        }
+    }
+    kept
 }
 
 /// The volumes and passage flows of a [`TraceColumns::Flows`] record at its samples from
@@ -1322,32 +1373,6 @@ mod tests {
         }
     }
 
-    /// The first sample at which any column is not finite and positive, from `from` on.
-    #[test]
-    fn the_first_unusable_sample_is_found_in_any_column() {
-        let good = || vec![1e5; 23];
-        assert_eq!(first_unusable(&[good(), good()], 0), None);
-        assert_eq!(first_unusable(&[good(), good()], 23), None);
-        for bad in [0.0, -1.0, -0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            for (at, other) in [(0, 5), (9, 21), (22, 3)] {
-                let (mut a, mut b) = (good(), good());
-                a[at] = bad;
-                b[other] = bad;
-                let first = at.min(other);
-                assert_eq!(
-                    first_unusable(&[a.clone(), b.clone()], 0),
-                    Some(first),
-                    "{bad} at {at}, {other}"
-                );
-                assert_eq!(first_unusable(&[b.clone(), a.clone()], 0), Some(first));
-                let past = first + 1;
-                let later = at.max(other);
-                let expect = (later >= past).then_some(later);
-                assert_eq!(first_unusable(&[a, b], past), expect, "from {past}");
-            }
-        }
-    }
-
     /// A stepper whose "step" is a table: pressures as a function of time, one of them bad
     /// from `bad_from_s` on, and an enclosure as given (`None`, or a truthful one).
     struct Scripted {
@@ -1392,50 +1417,114 @@ mod tests {
         }
     }
 
+    /// The first sample from `from` on at which a pressure is not finite and positive, with
+    /// every pressure there.
+    #[test]
+    fn the_first_unusable_sample_is_found_with_its_pressures() {
+        let ts: Vec<f64> = (0..23).map(|k| 0.1 + f64::from(k) / 1000.0).collect();
+        let mut p = vec![0.0; 3];
+        let good = Scripted {
+            bad: f64::NAN,
+            bad_from_s: f64::INFINITY,
+            enclosure: None,
+        };
+        assert_eq!(first_unusable(&good, &ts, 0, &mut p), None);
+        assert_eq!(first_unusable(&good, &ts, 23, &mut p), None);
+        for bad in [0.0, -1.0, -0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for at in [0, 9, 22] {
+                let st = Scripted {
+                    bad,
+                    bad_from_s: ts[at],
+                    enclosure: None,
+                };
+                for from in [0, at, at + 1] {
+                    let found = first_unusable(&st, &ts, from, &mut p);
+                    let expect = (from..23).find(|&j| j >= at);
+                    assert_eq!(found, expect, "{bad} from {at}, searched from {from}");
+                    if let Some(j) = found {
+                        let mut want = vec![0.0; 3];
+                        st.interpolate(ts[j], &mut want);
+                        assert_eq!(format!("{p:?}"), format!("{want:?}"));
+                    }
+                }
+            }
+        }
+    }
+
     /// A lean record whose pressures turn bad at a sample ends before it with the error the
     /// model gives there (the full record's), every column cut at the same sample and the
-    /// next sample to record at it; without a bad sample it records them all.
+    /// next sample to record at it; without a bad sample it records them all. The same when
+    /// it keeps only the tank's pressure (and so the pump's): the bad chamber pressure it does
+    /// not keep still ends it, and the chambers' columns stay empty.
     #[test]
     fn a_lean_record_stops_at_its_first_unusable_sample_with_the_models_error() {
         let net = crate::reference::double_bellows_s14();
         let rate = 1000.0;
-        let record = |stepper: &Scripted| {
-            let mut plant = Plant::new(&net, 1.0);
-            plant.pump_on = true;
-            let mut tr = Trace::with_capacity_of(&net, 64, 0);
-            let mut buf = vec![0.0; net.nodes.len()];
-            let mut next_out = 100u64;
-            // Samples before 0.120 s, of a run that goes on.
-            let due = Due::new(60.0, 0.120, false);
-            let r = record_lean(&mut tr, &net, stepper, &mut plant, &mut buf, &mut next_out, rate, due);
-            (r, tr, next_out)
-        };
-        let (ok, tr, next) = record(&Scripted {
-            bad: f64::NAN,
-            bad_from_s: f64::INFINITY,
-            enclosure: Some((1e5, 2e5)),
-        });
-        assert!(ok.is_ok());
-        assert_eq!((tr.t_s.len(), next), (20, 120));
-        assert_eq!(tr.pump_power_w.len(), 20);
-        assert!(tr.p_abs_pa.iter().all(|c| c.len() == 20));
-        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
-            let stepper = Scripted {
-                bad,
-                bad_from_s: 0.107,
-                enclosure: None,
+        let tank_only = kept_pressures(
+            &net,
+            &Options {
+                record_pressures: Some(vec![0]),
+                ..Options::default()
+            },
+        );
+        assert_eq!(
+            tank_only,
+            [true, false, false],
+            "the pump fills the tank from the atmosphere"
+        );
+        for kept in [vec![true; 3], tank_only] {
+            let record = |stepper: &Scripted| {
+                let mut plant = Plant::new(&net, 1.0);
+                plant.pump_on = true;
+                let mut tr = Trace::with_capacity_of(&net, 64, 0);
+                let mut buf = vec![0.0; net.nodes.len()];
+                let mut next_out = 100u64;
+                // Samples before 0.120 s, of a run that goes on.
+                let due = Due::new(60.0, 0.120, false);
+                let r = record_lean(
+                    &mut tr,
+                    &net,
+                    stepper,
+                    &mut plant,
+                    &mut buf,
+                    &kept,
+                    &mut next_out,
+                    rate,
+                    due,
+                );
+                (r, tr, next_out)
             };
-            let (err, tr, next) = record(&stepper);
-            let got = err.expect_err("a bad pressure is refused").to_string();
-            // The model's own error at that sample, as a full record meets it.
-            let mut p = vec![0.0; net.nodes.len()];
-            stepper.interpolate(0.107, &mut p);
-            let mut plant = Plant::new(&net, 1.0);
-            let want = dynamics::volumes(&net, 0.107, &p, &mut plant.ws).expect_err("the model refuses it");
-            assert_eq!(got, SimError::from(want).to_string(), "{bad}");
-            assert_eq!((tr.t_s.len(), next), (7, 107), "{bad}");
-            assert_eq!(tr.pump_power_w.len(), 7);
-            assert!(tr.p_abs_pa.iter().all(|c| c.len() == 7), "{bad}");
+            let lengths = |tr: &Trace, len: usize| {
+                let want: Vec<usize> = kept.iter().map(|&k| if k { len } else { 0 }).collect();
+                tr.p_abs_pa.iter().map(Vec::len).collect::<Vec<_>>() == want
+            };
+            let (ok, tr, next) = record(&Scripted {
+                bad: f64::NAN,
+                bad_from_s: f64::INFINITY,
+                enclosure: Some((1e5, 2e5)),
+            });
+            assert!(ok.is_ok());
+            assert_eq!((tr.t_s.len(), next), (20, 120));
+            assert_eq!(tr.pump_power_w.len(), 20);
+            assert!(lengths(&tr, 20), "{kept:?}");
+            for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                let stepper = Scripted {
+                    bad,
+                    bad_from_s: 0.107,
+                    enclosure: None,
+                };
+                let (err, tr, next) = record(&stepper);
+                let got = err.expect_err("a bad pressure is refused").to_string();
+                // The model's own error at that sample, as a full record meets it.
+                let mut p = vec![0.0; net.nodes.len()];
+                stepper.interpolate(0.107, &mut p);
+                let mut plant = Plant::new(&net, 1.0);
+                let want = dynamics::volumes(&net, 0.107, &p, &mut plant.ws).expect_err("the model refuses it");
+                assert_eq!(got, SimError::from(want).to_string(), "{bad}");
+                assert_eq!((tr.t_s.len(), next), (7, 107), "{bad}");
+                assert_eq!(tr.pump_power_w.len(), 7);
+                assert!(lengths(&tr, 7), "{bad}, {kept:?}");
+            }
         }
     }
 }

@@ -148,6 +148,92 @@ fn a_lean_trace_is_the_full_trace_without_the_costly_columns() {
     assert!(ta.passage_flow_kg_s.iter().all(|c| c.len() == 6001));
 }
 
+/// A lean record of chosen nodes' pressures holds those and the pump's (the §14 pump fills
+/// node 0, the tank) as the lean record of every node does, to the bit, and its other
+/// pressure columns empty; the run is the same run. For Dormand–Prince, whose steps' bounds
+/// prove the pressures usable, and for Bogacki–Shampine, which gives none, so that each
+/// sample is tested, the nodes not kept included.
+#[test]
+fn a_record_of_chosen_pressures_is_the_lean_record_without_the_others() {
+    use airloop_engine::{IntegratorKind, TraceColumns};
+    for integrator in [IntegratorKind::Dopri5, IntegratorKind::Bs23] {
+        let every = Options {
+            duration_s: 10.0,
+            integrator,
+            record_hz: Some(1000.0),
+            record_from_s: 4.0,
+            trace_columns: TraceColumns::Indicators,
+            ..Options::default()
+        };
+        let (a, _) = run(controller(Mechanism::Iear), true, &every);
+        for (chosen, kept) in [(vec![], [true, false, false]), (vec![2], [true, false, true])] {
+            let opts = Options {
+                record_pressures: Some(chosen.clone()),
+                ..every.clone()
+            };
+            let (b, _) = run(controller(Mechanism::Iear), true, &opts);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a.final_p_abs_pa), bits(&b.final_p_abs_pa));
+            assert_eq!(bits(&a.cycle_ends_s), bits(&b.cycle_ends_s));
+            assert_eq!(a.work, b.work);
+            let (ta, tb) = (a.trace.as_ref().unwrap(), b.trace.as_ref().unwrap());
+            assert_eq!(ta.len(), 6001);
+            assert_eq!(bits(&ta.t_s), bits(&tb.t_s));
+            for ((x, y), k) in ta.p_abs_pa.iter().zip(&tb.p_abs_pa).zip(kept) {
+                if k {
+                    assert_eq!(bits(x), bits(y), "{integrator:?}, {chosen:?}");
+                } else {
+                    assert!(y.is_empty(), "{integrator:?}, {chosen:?}");
+                }
+            }
+            assert_eq!(ta.command, tb.command);
+            assert_eq!(ta.pump_on, tb.pump_on);
+            assert_eq!(bits(&ta.pump_power_w), bits(&tb.pump_power_w));
+            assert_eq!(bits(&ta.valve_power_w), bits(&tb.valve_power_w));
+        }
+    }
+}
+
+/// A choice of nodes names nodes of the network, and only for a record whose other columns
+/// do not read every pressure; the error says which and what is allowed.
+#[test]
+fn a_choice_of_recorded_pressures_is_refused_where_it_cannot_apply() {
+    use airloop_engine::TraceColumns;
+    let net = double_bellows_s14();
+    let opts = |columns, chosen| Options {
+        duration_s: 1.0,
+        record_hz: Some(100.0),
+        trace_columns: columns,
+        record_pressures: Some(chosen),
+        ..Options::default()
+    };
+    let err = |o: &Options| {
+        simulate(&net, &mut controller(Mechanism::Iear), o)
+            .unwrap_err()
+            .to_string()
+    };
+    let e = err(&opts(TraceColumns::Indicators, vec![0, 3]));
+    assert!(
+        e.contains("record_pressures = [0, 3]") && e.contains("node 3 is not one of this network's 3 nodes (0 to 2)"),
+        "{e}"
+    );
+    for columns in [TraceColumns::All, TraceColumns::Flows] {
+        let e = err(&opts(columns, vec![0]));
+        assert!(
+            e.contains(&format!("not to {columns:?}")) && e.contains("trace_columns = Indicators"),
+            "{e}"
+        );
+    }
+    assert!(
+        simulate(
+            &net,
+            &mut controller(Mechanism::Iear),
+            &opts(TraceColumns::Indicators, vec![2, 0, 2])
+        )
+        .is_ok()
+    );
+}
+
 /// A run that records into an earlier trace's memory gives the trace a fresh run gives, to
 /// the bit and name for name, whatever that trace held (another network's columns, more of
 /// them, samples), for each kind of record; and it writes into that memory, not new memory.

@@ -346,6 +346,8 @@ pub fn run_row(system: &System, exp: &Experiment) -> Result<ResultRow, LabError>
                 // A caller that chose the columns gets the row they give, as from `run`.
                 (false, chosen) => chosen,
             },
+            // A core row reads the tank's pressure, not the chambers'.
+            chambers: !exp.core_only,
         }
     };
     // The spare is taken here, by a caller that keeps no trace, and not by `run`'s callers,
@@ -396,11 +398,14 @@ pub fn run_late_record(system: &System, exp: &Experiment) -> Result<RunResult, L
 }
 
 /// What a run without a full trace records: from as late as the cycles allow or from
-/// `record_span_s` before its end, and which columns.
+/// `record_span_s` before its end, which columns, and whether the chambers' pressures among
+/// them (else only the tank's and the pump's: `Options::record_pressures`, for an indicators
+/// record).
 #[derive(Clone, Copy)]
 struct Recording {
     late: bool,
     columns: TraceColumns,
+    chambers: bool,
 }
 
 impl Recording {
@@ -414,6 +419,7 @@ impl Recording {
             } else {
                 exp.options.trace_columns
             },
+            chambers: true,
         }
     }
 }
@@ -448,6 +454,7 @@ fn run_recording(
     if !exp.full_trace {
         opts.record_from_s = (opts.duration_s - record_span_s(exp.window_s)).max(0.0);
         opts.trace_columns = recording.columns;
+        opts.record_pressures = (!recording.chambers).then(|| vec![system.layout.tank]);
     }
     // Two recorded samples are the least the indicators need (U6: "the record has 1 samples").
     let record_hz = opts.record_hz.unwrap_or(exp.indicator_rate_hz);
@@ -555,7 +562,7 @@ fn run_with(system: &System, exp: &Experiment, mut opts: Options, spare: Option<
         .trace
         .as_mut()
         .expect("indicators are computed from a recorded trace");
-    let record = lend_record(lent, system, &outcome.cycle_ends_s)?;
+    let record = lend_record(lent, system, &outcome.cycle_ends_s, opts.record_pressures.is_none())?;
     let power_per_valve = system.network.valves.first().map_or(0.0, |v| v.power_w);
     // The paper's 20 s, widened for slow actuators by the rule `analyze` uses too.
     let window_s = airloop_analysis::widened_window_s(exp.window_s, record.cycle_starts_s().unwrap_or_default());
@@ -739,12 +746,19 @@ pub fn record_from_trace(trace: &Trace, system: &System, cycle_ends_s: &[f64]) -
         valve_power_w: trace.valve_power_w.clone(),
         ..Trace::default()
     };
-    lend_record(&mut copy, system, cycle_ends_s)
+    lend_record(&mut copy, system, cycle_ends_s, true)
 }
 
 /// [`record_from_trace`] from columns moved out of `trace`, not copied ([`give_back`] returns
-/// them): a run's record is as long as its window, and a study makes thousands.
-fn lend_record(trace: &mut Trace, system: &System, cycle_ends_s: &[f64]) -> Result<Record, LabError> {
+/// them): a run's record is as long as its window, and a study makes thousands. Without
+/// the chambers' pressures (`with_chambers` false: a record that kept only the tank's, for a
+/// core row) the record has no chamber column.
+fn lend_record(
+    trace: &mut Trace,
+    system: &System,
+    cycle_ends_s: &[f64],
+    with_chambers: bool,
+) -> Result<Record, LabError> {
     use std::mem::take;
     let tank = system.layout.tank;
     let starts = cycle_starts_on_samples(trace, cycle_ends_s);
@@ -752,8 +766,13 @@ fn lend_record(trace: &mut Trace, system: &System, cycle_ends_s: &[f64]) -> Resu
     // computed here or by `analyze` on the written trace.
     let valve_power = trace.valve_power_w.len() == trace.t_s.len();
     // A node read twice (a chamber's sensor on the tank) is copied for all but its last read.
+    let chambers_read = if with_chambers {
+        system.layout.chambers.as_slice()
+    } else {
+        &[]
+    };
     let nodes: Vec<usize> = std::iter::once(tank)
-        .chain(system.layout.chambers.iter().map(|c| c.sensor))
+        .chain(chambers_read.iter().map(|c| c.sensor))
         .collect();
     let mut pressure = |k: usize| {
         let i = nodes[k];
@@ -764,9 +783,9 @@ fn lend_record(trace: &mut Trace, system: &System, cycle_ends_s: &[f64]) -> Resu
         }
     };
     let p_tank = pressure(0);
-    let chambers: Vec<Vec<f64>> = (1..nodes.len()).map(&mut pressure).collect();
+    let chamber_p: Vec<Vec<f64>> = (1..nodes.len()).map(&mut pressure).collect();
     let mut b = Record::builder(take(&mut trace.t_s), p_tank);
-    for (c, p) in system.layout.chambers.iter().zip(chambers) {
+    for (c, p) in chambers_read.iter().zip(chamber_p) {
         b = b.chamber(trace.node_names[c.sensor].clone(), p);
     }
     for (name, cmd) in trace.valve_names.iter().zip(&mut trace.command) {

@@ -345,11 +345,11 @@ impl Stepper for Dopri5 {
         }
     }
 
-    fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>]) {
+    fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>], kept: &[bool]) {
         let h = self.t - self.t_prev;
         if h <= 0.0 || cols.len() > self.m {
             // A copy of the state, or quadratures formed on demand: the sample-wise form.
-            return interpolate_each(self, ts, buf, cols);
+            return interpolate_each(self, ts, buf, cols, kept);
         }
         // `s` as `interpolate` forms it, a chunk at a time; then each component's Horner
         // form over the chunk, a loop the compiler vectorizes. A step records about 20
@@ -363,7 +363,7 @@ impl Stepper for Dopri5 {
             for (sj, &t) in s.iter_mut().zip(chunk) {
                 *sj = ((t - self.t_prev) / h).clamp(0.0, 1.0);
             }
-            for (col, r) in cols.iter_mut().zip(&self.rcont) {
+            for ((col, r), _) in cols.iter_mut().zip(&self.rcont).zip(kept).filter(|(_, k)| **k) {
                 col.extend(s[..c].iter().map(|&s| dense(r, s, 1.0 - s)));
             }
         }
@@ -485,22 +485,27 @@ mod tests {
 
     /// The column form gives `interpolate`'s values to the bit: over more than one chunk of
     /// samples, times outside the step (clamped), right after a reset (the state), and for a
-    /// quadrature (the sample-wise form).
+    /// quadrature (the sample-wise form); and it leaves the columns not kept as they were.
     #[test]
     fn the_column_form_is_the_sample_form_to_the_bit() {
         let (mut st, mut sys) = swinging(1e-12);
         let check = |st: &Dopri5, ts: &[f64], width: usize| {
-            let mut cols = vec![vec![-1.0]; width];
-            let mut buf = vec![0.0; width];
-            st.interpolate_columns(ts, &mut buf, &mut cols);
-            for (j, &t) in ts.iter().enumerate() {
-                st.interpolate(t, &mut buf);
-                for (i, col) in cols.iter().enumerate() {
-                    assert_eq!(col[0], -1.0, "the column is extended, not overwritten");
-                    assert_eq!(col[1 + j].to_bits(), buf[i].to_bits(), "{i} at {t}");
+            for kept in [vec![true; width], (0..width).map(|i| i % 2 == 1).collect()] {
+                let mut cols = vec![vec![-1.0]; width];
+                let mut buf = vec![0.0; width];
+                st.interpolate_columns(ts, &mut buf, &mut cols, &kept);
+                for (j, &t) in ts.iter().enumerate() {
+                    st.interpolate(t, &mut buf);
+                    for (i, col) in cols.iter().enumerate().filter(|(i, _)| kept[*i]) {
+                        assert_eq!(col[0], -1.0, "the column is extended, not overwritten");
+                        assert_eq!(col[1 + j].to_bits(), buf[i].to_bits(), "{i} at {t}");
+                    }
+                }
+                for (col, &k) in cols.iter().zip(&kept) {
+                    let len = if k { ts.len() + 1 } else { 1 };
+                    assert_eq!(col.len(), len, "kept {k}");
                 }
             }
-            assert!(cols.iter().all(|c| c.len() == ts.len() + 1));
         };
         check(&st, &[0.0, 0.5, -1.0], 2);
         let mut swung = 0.0f64;

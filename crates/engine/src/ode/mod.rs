@@ -86,11 +86,12 @@ pub trait Stepper {
     /// leading components (a caller that reads only the pressures interpolates only those).
     fn interpolate(&self, t: f64, out: &mut [f64]);
     /// [`interpolate`](Self::interpolate) at each of `ts`, column by column: `cols[i]` is
-    /// extended by component `i`'s values, the same values to the bit. `buf` (as long as
-    /// `cols`) is scratch for a method without a column form. A record takes its samples'
-    /// pressures so, in one pass per component rather than one call per sample.
-    fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>]) {
-        interpolate_each(self, ts, buf, cols)
+    /// extended by component `i`'s values where `kept[i]` (as long as `cols`), the same values
+    /// to the bit. `buf` (as long as `cols`) is scratch for a method without a column form. A
+    /// record takes its samples' pressures so, in one pass per component rather than one call
+    /// per sample.
+    fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>], kept: &[bool]) {
+        interpolate_each(self, ts, buf, cols, kept)
     }
     /// Bounds `(lo, hi)` on component `i` of the continuous extension over the last step:
     /// every value [`interpolate`](Self::interpolate) gives for it, at any time, lies in
@@ -105,11 +106,17 @@ pub trait Stepper {
 
 /// [`Stepper::interpolate_columns`] sample by sample: the form of a method without a column
 /// form, and of Dormand–Prince where it has none (a zero-length step, quadratures).
-pub(crate) fn interpolate_each<S: Stepper + ?Sized>(st: &S, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>]) {
+pub(crate) fn interpolate_each<S: Stepper + ?Sized>(
+    st: &S,
+    ts: &[f64],
+    buf: &mut [f64],
+    cols: &mut [Vec<f64>],
+    kept: &[bool],
+) {
     debug_assert_eq!(buf.len(), cols.len(), "scratch for every column");
     for &t in ts {
         st.interpolate(t, buf);
-        for (col, &x) in cols.iter_mut().zip(buf.iter()) {
+        for ((col, &x), _) in cols.iter_mut().zip(buf.iter()).zip(kept).filter(|(_, k)| **k) {
             col.push(x);
         }
     }
