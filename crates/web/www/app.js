@@ -799,7 +799,7 @@ async function runSweep() {
   const req = buildRequest({ p_high: { from: `${from} kPa`, to: `${to} kPa`, step: `${step} kPa` } });
   delete req.trace_hz;
   delete req.set["controller.p_high"];
-  // The view shows f and e only: core rows (the same digits, about 60 % of a full row's cost).
+  // The view shows f and e only: core rows (the same digits, under half a full row's cost).
   req.row = "core";
   const rows = [];
   const progress = $("#sw-progress");

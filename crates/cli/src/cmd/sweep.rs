@@ -46,7 +46,7 @@ pub struct SweepArgs {
     #[arg(long, short = 'j', value_name = "N", value_parser = clap::value_parser!(u16).range(1..))]
     pub jobs: Option<u16>,
     /// What each row holds: `full`, every field; `core`, the paper's indicators, strokes and walk
-    /// at about 60 % of the cost per run (the exergy and Figure S1 columns are then NaN)
+    /// at under half the cost per run (the exergy and Figure S1 columns are then NaN)
     #[arg(long, value_name = "full|core", default_value = "full")]
     pub row: RowContent,
     /// Results file, by its extension: .csv, or .parquet (with the grid's identity, for `airloop merge`)

@@ -653,7 +653,7 @@ class System:
 
         ``p_high``, ``dp``: lists of quantities (``"75 kPa"`` or gauge Pa); ``max_runs``
         bounds the grid before anything runs. ``row``: ``"full"``, every field, or ``"core"``,
-        the paper's indicators, strokes and walk at about 60 % of the cost per run (the exergy
+        the paper's indicators, strokes and walk at under half the cost per run (the exergy
         and Figure S1 fields are then NaN), as ``airloop sweep --row``. ``client``: a
         ``dask.distributed.Client``: the runs are spread over its workers (one task per run,
         the system pickled as its TOML); the table equals the local one.
