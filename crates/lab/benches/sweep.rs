@@ -22,7 +22,7 @@
 //! `AIRLOOP_BENCH_PROFILE=study valgrind --tool=callgrind target/release/deps/sweep-HASH`.
 //! Wall times on a machine whose neighbours come and go: `AIRLOOP_BENCH_PROFILE=ratio` times
 //! the three `per_run_60s` cases in turn and `scaling` the `ceiling` and `sweep` cases on 1 and
-//! 2 threads (with 14 equal study runs, their record at 1 kHz and at 100 Hz, and each grid run
+//! 2 threads (with 14 equal study runs, core and full rows, their record at 1 kHz and at 100 Hz, and each grid run
 //! alone, with the best split of them on two threads), each the
 //! fastest of `AIRLOOP_BENCH_RUNS` interleaved rounds: the cost without the neighbours, under
 //! the same conditions for the cases compared (`ratio` also gives the median of each round's
@@ -189,17 +189,22 @@ fn interleaved_scaling(rounds: usize) {
     use std::time::Instant;
     let (sys, grid, full, core) = sweep_case();
     let (net, opts) = (double_bellows_s14(), Options::default());
-    // 14 equal study runs (the reference case's core row), as the ceiling's 14 engine runs:
-    // the scaling of a study's run without the grain; and the same with the indicators
-    // recorded at 100 Hz instead of 1 kHz (a tenth of the record, not a row `run` gives):
-    // what of the difference the record's size makes.
+    // 14 equal study runs (the reference case's core row, and its full row), as the
+    // ceiling's 14 engine runs: the scaling of a study's run without the grain; and the same
+    // with the record at 100 Hz instead of 1 kHz (a tenth of the record, not a row `run`
+    // gives): what of the difference the record's size makes.
     let reference = reference_system();
-    let core_at = |hz: f64| Experiment {
-        core_only: true,
+    let row_at = |core_only: bool, hz: f64| Experiment {
+        core_only,
         indicator_rate_hz: hz,
         ..Experiment::from_system(&reference, Mechanism::Iear)
     };
-    let (equal_1khz, equal_100hz) = (core_at(1000.0), core_at(100.0));
+    let equal_runs = [
+        row_at(true, 1000.0),
+        row_at(true, 100.0),
+        row_at(false, 1000.0),
+        row_at(false, 100.0),
+    ];
     let equal = |exp: &Experiment| (0..14).into_par_iter().map(|_| study_run(&reference, exp)).sum::<u64>();
     let pools = [pool(1), pool(2)];
     let cases = [
@@ -208,8 +213,10 @@ fn interleaved_scaling(rounds: usize) {
         "sweep full",
         "14 equal core runs",
         "14 equal core runs, 100 Hz record",
+        "14 equal full runs",
+        "14 equal full runs, 100 Hz record",
     ];
-    let mut best = [[f64::INFINITY; 2]; 5];
+    let mut best = [[f64::INFINITY; 2]; 7];
     for _ in 0..rounds {
         for (c, best) in best.iter_mut().enumerate() {
             for (pool, b) in pools.iter().zip(best.iter_mut()) {
@@ -220,11 +227,8 @@ fn interleaved_scaling(rounds: usize) {
                     }
                     1 => assert_eq!(sweep(&sys, &grid, &core, &|| {}).len(), 14),
                     2 => assert_eq!(sweep(&sys, &grid, &full, &|| {}).len(), 14),
-                    3 => {
-                        std::hint::black_box(equal(&equal_1khz));
-                    }
                     _ => {
-                        std::hint::black_box(equal(&equal_100hz));
+                        std::hint::black_box(equal(&equal_runs[c - 3]));
                     }
                 });
                 *b = b.min(start.elapsed().as_secs_f64());

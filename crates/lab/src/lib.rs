@@ -23,4 +23,4 @@ pub use experiment::{
     Experiment, LabError, ResultRow, RowContent, RunResult, mechanisms_of, record_from_trace, reference_system, run,
     run_late_record, run_row,
 };
-pub use sweep::{DEFAULT_MAX_SWEEP_RUNS, SweepGrid, compare, range_points, sweep};
+pub use sweep::{DEFAULT_MAX_SWEEP_RUNS, SweepGrid, compare, parallel_map, range_points, sweep};

@@ -145,13 +145,11 @@ impl SweepGrid {
         progress: &(dyn Fn() + Sync),
     ) -> Vec<Result<ResultRow, LabError>> {
         let all = self.experiments(base);
-        runs.par_iter()
-            .map(|&i| {
-                let r = run_row(system, &all[i]);
-                progress();
-                r
-            })
-            .collect()
+        parallel_map(runs.len(), |k| {
+            let r = run_row(system, &all[runs[k]]);
+            progress();
+            r
+        })
     }
 }
 
@@ -163,19 +161,85 @@ pub fn sweep(
     base: &Experiment,
     progress: &(dyn Fn() + Sync),
 ) -> Vec<Result<ResultRow, LabError>> {
-    grid.experiments(base)
-        .par_iter()
-        .map(|e| {
-            let r = run_row(system, e);
-            progress();
-            r
-        })
+    let all = grid.experiments(base);
+    parallel_map(all.len(), |k| {
+        let r = run_row(system, &all[k]);
+        progress();
+        r
+    })
+}
+
+/// `f` at each of `0..n` on the current rayon pool (in turn without rayon), the results in the
+/// order of `0..n`: how every sweep and study spreads its runs over the threads. Two rules,
+/// each for a way a 2-thread sweep lost a fifth or more of its speed:
+/// - *Each run its own task* (`with_max_len(1)`). rayon splits a range only as far as its
+///   threads ask, and a part its owner takes back is not split again: of a 208-run grid whose
+///   second half failed at once (EEAR on a system without a buffer), one thread ran the whole
+///   first half (127 ms) while the other sat idle after 40 ms.
+/// - *In [`spread_order`].* A grid's neighbouring runs cost alike (one mechanism, near
+///   pressures), and each thread starts on a contiguous half: in grid order one thread of two
+///   ran the 7 DIDO runs of the bench's 14-run sweep and the other the 7 IEAR runs, a sixth
+///   costlier, and the last run went to the thread that was idle first. The sweep scaled
+///   1.85× where 14 equal runs scale 1.98×.
+pub fn parallel_map<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
+    let order = spread_order(n);
+    #[cfg(feature = "rayon")]
+    let mut done: Vec<(usize, T)> = order.par_iter().with_max_len(1).map(|&k| (k, f(k))).collect();
+    #[cfg(not(feature = "rayon"))]
+    let mut done: Vec<(usize, T)> = order.iter().map(|&k| (k, f(k))).collect();
+    done.sort_unstable_by_key(|(k, _)| *k);
+    done.into_iter().map(|(_, r)| r).collect()
+}
+
+/// `0..n` in bit-reversed order (of the next power of two, the values from `n` on left out):
+/// every half of it, and every half of a half, takes positions from the whole range.
+fn spread_order(n: usize) -> Vec<usize> {
+    let bits = n.next_power_of_two().trailing_zeros();
+    if bits == 0 {
+        return (0..n).collect();
+    }
+    (0..1usize << bits)
+        .map(|k| k.reverse_bits() >> (usize::BITS - bits))
+        .filter(|&k| k < n)
         .collect()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The spread order holds each position once, and the halves of it that two threads take
+    /// are alike: for runs whose cost climbs along the grid, the halves' costs differ by less
+    /// than one and a half of the costliest run (one for an even count), where the grid's own
+    /// halves differ by about half the whole.
+    #[test]
+    fn the_spread_order_is_a_permutation_whose_halves_cost_alike() {
+        for n in 0..300 {
+            let order = spread_order(n);
+            let mut sorted = order.clone();
+            sorted.sort_unstable();
+            assert_eq!(sorted, (0..n).collect::<Vec<_>>(), "{n}");
+            if n >= 2 {
+                let cost = |k: usize| 1.0 + k as f64;
+                let half = |ks: &[usize]| ks.iter().map(|&k| cost(k)).sum::<f64>();
+                let (a, b) = order.split_at(n / 2);
+                let gap = (half(a) - half(b)).abs();
+                let bound = if n % 2 == 0 { 1.0 } else { 1.5 };
+                assert!(gap <= bound * cost(n - 1), "{n}: {gap}");
+                let grid: Vec<usize> = (0..n).collect();
+                let (ga, gb) = grid.split_at(n / 2);
+                if n >= 8 {
+                    assert!((half(ga) - half(gb)).abs() > 0.2 * half(&grid), "{n}");
+                }
+            }
+        }
+        assert_eq!(spread_order(14), [0, 8, 4, 12, 2, 10, 6, 1, 9, 5, 13, 3, 11, 7]);
+        assert_eq!(
+            parallel_map(13, |k| k * k),
+            (0..13).map(|k| k * k).collect::<Vec<_>>(),
+            "results in the order of the positions"
+        );
+    }
 
     #[test]
     fn shards_partition_the_grid_and_bad_numbers_are_refused() {

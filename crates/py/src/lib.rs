@@ -498,19 +498,17 @@ impl PySystem {
         let sys = &self.sys;
         let stop = &cancel;
         let rows = interruptible(py, &cancel, || -> Result<Vec<ResultRow>, String> {
-            use rayon::prelude::*;
             let go = || {
-                exps.par_iter()
-                    .map(|e| {
-                        if stop.load(Ordering::Relaxed) {
-                            return failed_row(e, "interrupted".into());
-                        }
-                        match airloop_lab::run_row(sys, e) {
-                            Ok(row) => row,
-                            Err(err) => failed_row(e, err.to_string()),
-                        }
-                    })
-                    .collect::<Vec<_>>()
+                airloop_lab::parallel_map(exps.len(), |k| {
+                    let e = &exps[k];
+                    if stop.load(Ordering::Relaxed) {
+                        return failed_row(e, "interrupted".into());
+                    }
+                    match airloop_lab::run_row(sys, e) {
+                        Ok(row) => row,
+                        Err(err) => failed_row(e, err.to_string()),
+                    }
+                })
             };
             match jobs {
                 Some(j) => rayon::ThreadPoolBuilder::new()

@@ -15,11 +15,7 @@ pub use space::{Param, Prior, Space, StudyError};
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
-#[cfg(not(feature = "rayon"))]
-use crate::sweep::Sequential as _;
 use airloop_control::Mechanism;
-#[cfg(feature = "rayon")]
-use rayon::prelude::*;
 
 use crate::experiment::{Experiment, ResultRow, run_row};
 
@@ -74,17 +70,14 @@ pub fn evaluate_systems<F>(
 where
     F: Fn(&[f64]) -> Result<airloop_config::System, String> + Sync,
 {
-    points
-        .par_iter()
-        .map(|x| {
-            if cancel.load(Ordering::Relaxed) {
-                return Err("cancelled".into());
-            }
-            let outcome = system_at(x).and_then(|system| run_system(&system, runs));
-            tick();
-            outcome
-        })
-        .collect()
+    crate::parallel_map(points.len(), |k| {
+        if cancel.load(Ordering::Relaxed) {
+            return Err("cancelled".into());
+        }
+        let outcome = system_at(&points[k]).and_then(|system| run_system(&system, runs));
+        tick();
+        outcome
+    })
 }
 
 /// One point of a study, on the calling thread.
