@@ -44,5 +44,6 @@ pub use diagnose::Stiffness;
 pub use limits::{LimitExceeded, Limits, Progress};
 pub use record::{EnergyTotals, MassAccount, Trace};
 pub use sim::{
-    IntegratorKind, Mode, Options, Outcome, RecordTail, SimError, StallReport, TraceColumns, simulate, simulate_reusing,
+    IntegratorKind, Mode, Options, Outcome, RecordTail, SimError, StallReport, TraceColumns, kept_pressures, simulate,
+    simulate_reusing,
 };

@@ -12,7 +12,8 @@ pub struct Trace {
     pub actuator_names: Vec<String>,
     pub passage_names: Vec<String>,
     pub t_s: Vec<f64>,
-    /// Absolute pressure of each node, Pa.
+    /// Absolute pressure of each node, Pa (empty for a node an indicators record does not
+    /// keep: `Options::record_pressures`).
     pub p_abs_pa: Vec<Vec<f64>>,
     /// Volume of each node, m³.
     pub volume_m3: Vec<Vec<f64>>,
@@ -120,7 +121,7 @@ impl Trace {
         self.t_s.is_empty()
     }
 
-    /// Pressure column of the node called `name`.
+    /// Pressure column of the node called `name` (empty where the record does not keep it).
     pub fn pressure(&self, name: &str) -> Option<&[f64]> {
         self.node_names
             .iter()

@@ -18,7 +18,7 @@
 
 use airloop_control::{Commands, Condition, Controller, Status};
 use airloop_model::dynamics::{self, ModelError};
-use airloop_model::{InvalidNetwork, Network, Port};
+use airloop_model::{InvalidNetwork, Network};
 use serde::{Deserialize, Serialize};
 
 use crate::diagnose::{Stiffness, num, stiffest, tail};
@@ -58,10 +58,11 @@ pub enum TraceColumns {
     /// Every column.
     #[default]
     All,
-    /// What the indicators read (an `airloop_analysis::Record`): time, pressures, valve
-    /// commands, pump state and power, valve power. Volumes, θ, Γ and the passage flows stay
-    /// empty: they cost a volume-model and a flow-law evaluation per sample, most of a
-    /// study run's recording.
+    /// What the indicators read (an `airloop_analysis::Record`): time, pressures (every
+    /// node's, or those [`Options::record_pressures`] names and the pumps'; the others' columns
+    /// stay empty), valve commands, pump state and power, valve power. Volumes, θ, Γ and the
+    /// passage flows stay empty: they cost a volume-model and a flow-law evaluation per
+    /// sample, most of a study run's recording.
     Indicators,
     /// [`Indicators`](Self::Indicators) plus what the rest of a result row reads: the node
     /// volumes (Figure S1's V) and the passage flows (the exergy account), the same values at
@@ -121,8 +122,8 @@ pub struct Options {
     #[serde(skip)]
     pub trace_columns: TraceColumns,
     /// The nodes whose pressures a [`TraceColumns::Indicators`] record keeps, besides the
-    /// pumps' (its pump power reads them); the other nodes' columns stay empty. `None`: every
-    /// node's. A design study's row reads the tank's pressure and no chamber's, and
+    /// pumps' (its pump power reads them); the other nodes' columns stay empty
+    /// ([`kept_pressures`] says which are kept). `None`: every node's. A design study's row reads the tank's pressure and no chamber's, and
     /// interpolating them was a sixth of its recording (docs/decisions/integrator.md). Any other
     /// columns' records need every pressure and refuse a selection.
     #[serde(skip)]
@@ -1122,8 +1123,7 @@ fn record_lean<S: Stepper>(
     // A sample whose pressures (kept or not) are not all finite and positive gets the error
     // the full record gives, where `dynamics::volumes` refuses it; the record ends before it.
     // Where the step's enclosures hold every pressure above 0 and below ∞, no sample can be
-    // one: a call records a step's few samples, and the search's set-up would cost more than
-    // the samples' own test.
+    // one, and none is tested: nearly every Dormand–Prince step.
     let mut result = Ok(());
     let mut kept_samples = tr.t_s.len();
     let enclosed = (0..n).all(|i| {
@@ -1133,7 +1133,7 @@ fn record_lean<S: Stepper>(
     });
     if !enclosed {
         let mut j = from;
-        while let Some(bad) = first_unusable(stepper, &tr.t_s, j, buf) {
+        while let Some(bad) = first_unusable(stepper, &tr.t_s, &tr.p_abs_pa[..n], kept, j, buf) {
             if let Err(e) = dynamics::volumes(net, tr.t_s[bad], buf, &mut plant.ws) {
                 result = Err(e.into());
                 kept_samples = bad;
@@ -1154,10 +1154,7 @@ fn record_lean<S: Stepper>(
         tr.pump_power_w.resize(w0 + (kept_samples - from), 0.0);
         let w = &mut tr.pump_power_w[w0..];
         for pump in &net.pumps {
-            let p_in = match pump.inlet {
-                Port::Atmosphere => None,
-                Port::Node(i) => Some(&tr.p_abs_pa[i][from..kept_samples]),
-            };
+            let p_in = pump.inlet.node().map(|i| &tr.p_abs_pa[i][from..kept_samples]);
             pump.add_power_each(w, p_in, &tr.p_abs_pa[pump.outlet][from..kept_samples], atm);
         }
     }
@@ -1167,32 +1164,49 @@ fn record_lean<S: Stepper>(
 
 /// The first of the samples at `ts[from..]` at which a node's pressure is not finite and
 /// positive (`x·0` is NaN for an infinite or NaN `x`), if any, with every node's pressure
-/// there in `p`: [`Stepper::interpolate`] at each, the values the record's columns hold, and
-/// those of the nodes it does not keep. Off the hot path: a step whose enclosures prove its
-/// pressures usable (Dormand–Prince's, nearly every step) is not searched.
-fn first_unusable<S: Stepper>(stepper: &S, ts: &[f64], from: usize, p: &mut [f64]) -> Option<usize> {
+/// there in `p`. Where the record keeps every node's, its columns `cols` are searched and the
+/// sample's pressures copied from them; else [`Stepper::interpolate`] gives each sample's
+/// (the values the kept columns hold, and those of the nodes not kept). Off the hot path: a
+/// step whose enclosures prove its pressures usable (Dormand–Prince's, nearly every step) is
+/// not searched.
+fn first_unusable<S: Stepper>(
+    stepper: &S,
+    ts: &[f64],
+    cols: &[Vec<f64>],
+    kept: &[bool],
+    from: usize,
+    p: &mut [f64],
+) -> Option<usize> {
     let usable = |x: f64| x > 0.0 && x * 0.0 == 0.0;
+    if kept.iter().all(|&k| k) {
+        let bad = cols
+            .iter()
+            .filter_map(|c| c[from..].iter().position(|&x| !usable(x)).map(|j| from + j))
+            .min()?;
+        for (x, col) in p.iter_mut().zip(cols) {
+            *x = col[bad];
+        }
+        return Some(bad);
+    }
     (from..ts.len()).find(|&j| {
         stepper.interpolate(ts[j], p);
         !p.iter().all(|&x| usable(x))
     })
 }
 
-/// Which nodes' pressures a record keeps ([`Options::record_pressures`]): the chosen ones and
-/// the pumps', or every one. An index beyond the network is [`Run::initial_state`]'s error.
-fn kept_pressures(net: &Network, opts: &Options) -> Vec<bool> {
+/// Which nodes' pressures a record of `net` under `opts` keeps ([`Options::record_pressures`]):
+/// the chosen ones and the pumps', or every one; a reader of the record asks this rather than
+/// deciding it again. An index beyond the network is refused when the run starts.
+pub fn kept_pressures(net: &Network, opts: &Options) -> Vec<bool> {
     let n = net.nodes.len();
     let Some(chosen) = &opts.record_pressures else {
         return vec![true; n];
     };
     let mut kept = vec![false; n];
-    let pumps = net.pumps.iter().flat_map(|p| {
-        let inlet = match p.inlet {
-            Port::Atmosphere => None,
-            Port::Node(i) => Some(i),
-        };
-        std::iter::once(p.outlet).chain(inlet)
-    });
+    let pumps = net
+        .pumps
+        .iter()
+        .flat_map(|p| std::iter::once(p.outlet).chain(p.inlet.node()));
     for i in chosen.iter().copied().chain(pumps) {
         if let Some(k) = kept.get_mut(i) {
             *k = true;
@@ -1418,18 +1432,37 @@ mod tests {
     }
 
     /// The first sample from `from` on at which a pressure is not finite and positive, with
-    /// every pressure there.
+    /// every pressure there: from the columns of a record that keeps every node's, and
+    /// interpolated where it keeps some, whether or not the bad one is among them.
     #[test]
     fn the_first_unusable_sample_is_found_with_its_pressures() {
         let ts: Vec<f64> = (0..23).map(|k| 0.1 + f64::from(k) / 1000.0).collect();
         let mut p = vec![0.0; 3];
+        let masks = [vec![true; 3], vec![true, false, false], vec![false, true, true]];
+        // The columns a record with `kept` holds: each kept node's values at every sample.
+        let columns = |st: &Scripted, kept: &[bool]| {
+            let mut cols = vec![Vec::new(); 3];
+            let mut x = vec![0.0; 3];
+            for &t in &ts {
+                st.interpolate(t, &mut x);
+                for ((col, &v), &k) in cols.iter_mut().zip(&x).zip(kept) {
+                    if k {
+                        col.push(v);
+                    }
+                }
+            }
+            cols
+        };
         let good = Scripted {
             bad: f64::NAN,
             bad_from_s: f64::INFINITY,
             enclosure: None,
         };
-        assert_eq!(first_unusable(&good, &ts, 0, &mut p), None);
-        assert_eq!(first_unusable(&good, &ts, 23, &mut p), None);
+        for kept in &masks {
+            let cols = columns(&good, kept);
+            assert_eq!(first_unusable(&good, &ts, &cols, kept, 0, &mut p), None);
+            assert_eq!(first_unusable(&good, &ts, &cols, kept, 23, &mut p), None);
+        }
         for bad in [0.0, -1.0, -0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
             for at in [0, 9, 22] {
                 let st = Scripted {
@@ -1437,14 +1470,17 @@ mod tests {
                     bad_from_s: ts[at],
                     enclosure: None,
                 };
-                for from in [0, at, at + 1] {
-                    let found = first_unusable(&st, &ts, from, &mut p);
-                    let expect = (from..23).find(|&j| j >= at);
-                    assert_eq!(found, expect, "{bad} from {at}, searched from {from}");
-                    if let Some(j) = found {
-                        let mut want = vec![0.0; 3];
-                        st.interpolate(ts[j], &mut want);
-                        assert_eq!(format!("{p:?}"), format!("{want:?}"));
+                for kept in &masks {
+                    let cols = columns(&st, kept);
+                    for from in [0, at, at + 1] {
+                        let found = first_unusable(&st, &ts, &cols, kept, from, &mut p);
+                        let expect = (from..23).find(|&j| j >= at);
+                        assert_eq!(found, expect, "{bad} from {at}, searched from {from}, {kept:?}");
+                        if let Some(j) = found {
+                            let mut want = vec![0.0; 3];
+                            st.interpolate(ts[j], &mut want);
+                            assert_eq!(format!("{p:?}"), format!("{want:?}"), "{kept:?}");
+                        }
                     }
                 }
             }

@@ -16,6 +16,16 @@ pub enum Port {
     Node(usize),
 }
 
+impl Port {
+    /// The node's index, or `None` for the atmosphere.
+    pub fn node(self) -> Option<usize> {
+        match self {
+            Port::Atmosphere => None,
+            Port::Node(i) => Some(i),
+        }
+    }
+}
+
 /// How a node's volume is given.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

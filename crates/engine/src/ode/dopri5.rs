@@ -346,6 +346,7 @@ impl Stepper for Dopri5 {
     }
 
     fn interpolate_columns(&self, ts: &[f64], buf: &mut [f64], cols: &mut [Vec<f64>], kept: &[bool]) {
+        debug_assert_eq!(kept.len(), cols.len(), "a choice for every column");
         let h = self.t - self.t_prev;
         if h <= 0.0 || cols.len() > self.m {
             // A copy of the state, or quadratures formed on demand: the sample-wise form.

@@ -114,6 +114,7 @@ pub(crate) fn interpolate_each<S: Stepper + ?Sized>(
     kept: &[bool],
 ) {
     debug_assert_eq!(buf.len(), cols.len(), "scratch for every column");
+    debug_assert_eq!(kept.len(), cols.len(), "a choice for every column");
     for &t in ts {
         st.interpolate(t, buf);
         for ((col, &x), _) in cols.iter_mut().zip(buf.iter()).zip(kept).filter(|(_, k)| **k) {
