@@ -22,8 +22,9 @@
 //! `AIRLOOP_BENCH_PROFILE=study valgrind --tool=callgrind target/release/deps/sweep-HASH`.
 //! Wall times on a machine whose neighbours come and go: `AIRLOOP_BENCH_PROFILE=ratio` times
 //! the three `per_run_60s` cases in turn and `scaling` the `ceiling` and `sweep` cases on 1 and
-//! 2 threads (with 14 equal study runs, core and full rows, their record at 1 kHz and at 100 Hz, and each grid run
-//! alone, with the best split of them on two threads), each the
+//! 2 threads (with 14 equal runs of the reference case, its core and its full row, recorded
+//! at 1 kHz and at 100 Hz, and each grid run alone, with the best split of them on two
+//! threads), each the
 //! fastest of `AIRLOOP_BENCH_RUNS` interleaved rounds: the cost without the neighbours, under
 //! the same conditions for the cases compared (`ratio` also gives the median of each round's
 //! own ratio, whose cases ran within a few tens of ms of each other).
@@ -189,7 +190,7 @@ fn interleaved_scaling(rounds: usize) {
     use std::time::Instant;
     let (sys, grid, full, core) = sweep_case();
     let (net, opts) = (double_bellows_s14(), Options::default());
-    // 14 equal study runs (the reference case's core row, and its full row), as the
+    // 14 equal runs of the reference case (its core row, and its full row), as the
     // ceiling's 14 engine runs: the scaling of a study's run without the grain; and the same
     // with the record at 100 Hz instead of 1 kHz (a tenth of the record, not a row `run`
     // gives): what of the difference the record's size makes.

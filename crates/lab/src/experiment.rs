@@ -562,7 +562,8 @@ fn run_with(system: &System, exp: &Experiment, mut opts: Options, spare: Option<
         .trace
         .as_mut()
         .expect("indicators are computed from a recorded trace");
-    let record = lend_record(lent, system, &outcome.cycle_ends_s, opts.record_pressures.is_none())?;
+    let kept = airloop_engine::kept_pressures(&system.network, &opts);
+    let record = lend_record(lent, system, &outcome.cycle_ends_s, &kept)?;
     let power_per_valve = system.network.valves.first().map_or(0.0, |v| v.power_w);
     // The paper's 20 s, widened for slow actuators by the rule `analyze` uses too.
     let window_s = airloop_analysis::widened_window_s(exp.window_s, record.cycle_starts_s().unwrap_or_default());
@@ -583,7 +584,7 @@ fn run_with(system: &System, exp: &Experiment, mut opts: Options, spare: Option<
         }
     };
     let trace = outcome.trace.as_mut().expect("the trace lent to the record");
-    give_back(trace, record, system);
+    give_back(trace, record, system, &kept);
     let trace = &*trace;
     if let Some(a) = &assessment {
         let i = a.indicators();
@@ -746,19 +747,14 @@ pub fn record_from_trace(trace: &Trace, system: &System, cycle_ends_s: &[f64]) -
         valve_power_w: trace.valve_power_w.clone(),
         ..Trace::default()
     };
-    lend_record(&mut copy, system, cycle_ends_s, true)
+    lend_record(&mut copy, system, cycle_ends_s, &vec![true; system.network.nodes.len()])
 }
 
 /// [`record_from_trace`] from columns moved out of `trace`, not copied ([`give_back`] returns
-/// them): a run's record is as long as its window, and a study makes thousands. Without
-/// the chambers' pressures (`with_chambers` false: a record that kept only the tank's, for a
-/// core row) the record has no chamber column.
-fn lend_record(
-    trace: &mut Trace,
-    system: &System,
-    cycle_ends_s: &[f64],
-    with_chambers: bool,
-) -> Result<Record, LabError> {
+/// them): a run's record is as long as its window, and a study makes thousands. `kept` says
+/// which nodes' pressures the trace recorded ([`airloop_engine::kept_pressures`]); a chamber
+/// whose sensor was not kept (a core row records the tank only) has no column in the record.
+fn lend_record(trace: &mut Trace, system: &System, cycle_ends_s: &[f64], kept: &[bool]) -> Result<Record, LabError> {
     use std::mem::take;
     let tank = system.layout.tank;
     let starts = cycle_starts_on_samples(trace, cycle_ends_s);
@@ -766,11 +762,7 @@ fn lend_record(
     // computed here or by `analyze` on the written trace.
     let valve_power = trace.valve_power_w.len() == trace.t_s.len();
     // A node read twice (a chamber's sensor on the tank) is copied for all but its last read.
-    let chambers_read = if with_chambers {
-        system.layout.chambers.as_slice()
-    } else {
-        &[]
-    };
+    let chambers_read = chambers_kept(system, kept);
     let nodes: Vec<usize> = std::iter::once(tank)
         .chain(chambers_read.iter().map(|c| c.sensor))
         .collect();
@@ -801,12 +793,23 @@ fn lend_record(
     Ok(b.build()?)
 }
 
+/// The chambers whose sensor's pressure the trace kept, in the layout's order: the record's
+/// chamber columns, for [`lend_record`] and [`give_back`] alike.
+fn chambers_kept<'s>(system: &'s System, kept: &[bool]) -> Vec<&'s airloop_control::ChamberPorts> {
+    system
+        .layout
+        .chambers
+        .iter()
+        .filter(|c| kept.get(c.sensor) == Some(&true))
+        .collect()
+}
+
 /// The columns [`lend_record`] took from `trace`, put back.
-fn give_back(trace: &mut Trace, record: Record, system: &System) {
+fn give_back(trace: &mut Trace, record: Record, system: &System, kept: &[bool]) {
     let c = record.into_columns();
     trace.t_s = c.t_s;
     trace.p_abs_pa[system.layout.tank] = c.p_tank_abs_pa;
-    for (ch, (_, p)) in system.layout.chambers.iter().zip(c.chambers) {
+    for (ch, (_, p)) in chambers_kept(system, kept).into_iter().zip(c.chambers) {
         trace.p_abs_pa[ch.sensor] = p;
     }
     for (col, (_, cmd)) in trace.command.iter_mut().zip(c.valves) {

@@ -169,8 +169,10 @@ pub fn sweep(
     })
 }
 
-/// `f` at each of `0..n` on the current rayon pool (in turn without rayon), the results in the
-/// order of `0..n`: how every sweep and study spreads its runs over the threads. Two rules,
+/// `f` at each of `0..n` on the current rayon pool (in turn, in order, without rayon), the
+/// results in the order of `0..n`: how a sweep, `sweep_runs` and a study's batch of designs
+/// spread their runs over the threads (`compare`'s handful of mechanisms and the optimiser's
+/// few local starts are plain `par_iter`s: too few for the order to matter). Two rules,
 /// each for a way a 2-thread sweep lost a fifth or more of its speed:
 /// - *Each run its own task* (`with_max_len(1)`). rayon splits a range only as far as its
 ///   threads ask, and a part its owner takes back is not split again: of a 208-run grid whose
@@ -182,17 +184,21 @@ pub fn sweep(
 ///   costlier, and the last run went to the thread that was idle first. The sweep scaled
 ///   1.85× where 14 equal runs scale 1.98×.
 pub fn parallel_map<T: Send>(n: usize, f: impl Fn(usize) -> T + Sync + Send) -> Vec<T> {
-    let order = spread_order(n);
     #[cfg(feature = "rayon")]
-    let mut done: Vec<(usize, T)> = order.par_iter().with_max_len(1).map(|&k| (k, f(k))).collect();
+    {
+        let mut done: Vec<(usize, T)> = spread_order(n).par_iter().with_max_len(1).map(|&k| (k, f(k))).collect();
+        done.sort_unstable_by_key(|(k, _)| *k);
+        done.into_iter().map(|(_, r)| r).collect()
+    }
     #[cfg(not(feature = "rayon"))]
-    let mut done: Vec<(usize, T)> = order.iter().map(|&k| (k, f(k))).collect();
-    done.sort_unstable_by_key(|(k, _)| *k);
-    done.into_iter().map(|(_, r)| r).collect()
+    {
+        (0..n).map(f).collect()
+    }
 }
 
 /// `0..n` in bit-reversed order (of the next power of two, the values from `n` on left out):
 /// every half of it, and every half of a half, takes positions from the whole range.
+#[cfg_attr(not(feature = "rayon"), allow(dead_code))]
 fn spread_order(n: usize) -> Vec<usize> {
     let bits = n.next_power_of_two().trailing_zeros();
     if bits == 0 {
@@ -211,7 +217,7 @@ mod tests {
     /// The spread order holds each position once, and the halves of it that two threads take
     /// are alike: for runs whose cost climbs along the grid, the halves' costs differ by less
     /// than one and a half of the costliest run (one for an even count), where the grid's own
-    /// halves differ by about half the whole.
+    /// halves differ by about half the whole (n²/4 of n²/2).
     #[test]
     fn the_spread_order_is_a_permutation_whose_halves_cost_alike() {
         for n in 0..300 {
@@ -226,11 +232,6 @@ mod tests {
                 let gap = (half(a) - half(b)).abs();
                 let bound = if n % 2 == 0 { 1.0 } else { 1.5 };
                 assert!(gap <= bound * cost(n - 1), "{n}: {gap}");
-                let grid: Vec<usize> = (0..n).collect();
-                let (ga, gb) = grid.split_at(n / 2);
-                if n >= 8 {
-                    assert!((half(ga) - half(gb)).abs() > 0.2 * half(&grid), "{n}");
-                }
             }
         }
         assert_eq!(spread_order(14), [0, 8, 4, 12, 2, 10, 6, 1, 9, 5, 13, 3, 11, 7]);
