@@ -9,6 +9,7 @@ use std::io::{Read, Write};
 use std::path::PathBuf;
 use std::process::{Child, Command, Stdio};
 use std::sync::mpsc::{Receiver, channel};
+use std::sync::{Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use airloop_control::{ChamberPorts, Layout, Mechanism, PumpHysteresis, StallConfig, Thresholds};
@@ -23,6 +24,18 @@ fn firmware() -> Option<PathBuf> {
             None
         }
     }
+}
+
+/// Held by each test that boots qemu. `hil_under_qemu_matches_run` keeps both cores busy with
+/// two emulated boards. Beside them, the real-time run over a pseudo-terminal waited more than
+/// 10 s for one answer in 2 of 12 tries, and fell into the board's fail-safe in most (its 3 s
+/// took 8-84 s); alone, it took 9-12 s with no fail-safe. The fail-safe test times the
+/// board's heartbeat too.
+static QEMU: Mutex<()> = Mutex::new(());
+
+fn one_qemu_at_a_time() -> MutexGuard<'static, ()> {
+    // A test that failed while holding it leaves nothing for the next to undo.
+    QEMU.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 fn airloop(args: &[&str]) -> Value {
@@ -53,6 +66,7 @@ fn within(a: &Value, b: &Value, key: &str, rel: f64) {
 #[test]
 fn hil_under_qemu_matches_run() {
     let Some(fw) = firmware() else { return };
+    let _qemu = one_qemu_at_a_time();
     let dir = std::env::temp_dir().join(format!("airloop-hil-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let jobs: Vec<_> = ["iear", "dido"]
@@ -205,6 +219,7 @@ fn two_chambers(timeout_ms: u32) -> wire::Configure {
 #[test]
 fn the_board_fails_safe_and_counts_bad_frames() {
     let Some(fw) = firmware() else { return };
+    let _qemu = one_qemu_at_a_time();
     let mut b = Board::boot(&fw);
     let wait = Duration::from_secs(10);
     b.send(&Message::Configure(two_chambers(50)));
@@ -368,6 +383,7 @@ fn f32_sensor_values_and_thresholds_change_no_cycle() {
 #[test]
 fn hil_on_a_port_in_real_time() {
     let Some(fw) = firmware() else { return };
+    let _qemu = one_qemu_at_a_time();
     let mut child = Command::new("qemu-system-arm")
         .args(["-M", "mps2-an386", "-nographic", "-monitor", "none", "-serial", "pty"])
         .args(["-icount", "shift=0", "-kernel"])
@@ -403,6 +419,10 @@ fn hil_on_a_port_in_real_time() {
         "3s",
         "--port",
         &pty,
+        // The machine's neighbours can still hold a frame in qemu for seconds; what this
+        // test checks (the cycles, the pacing) does not depend on how long a wait lasts.
+        "--timeout",
+        "120s",
     ]);
     let _ = child.kill();
     let _ = child.wait();

@@ -511,7 +511,9 @@ pub(super) fn nucleo_under_qemu(elf: &Path) -> Result<(), String> {
             Ok(String::from_utf8_lossy(&o.stdout).into_owned())
         };
         let common = ["double_bellows", "--mechanism", "iear", "--duration", "3s"];
-        let hil = airloop_json(&[&["hil"], &common[..], &["--port", &pty]].concat())?;
+        // A generous wait for one answer: an emulated board on a loaded machine can hold a
+        // frame for seconds (crates/cli/tests/hil.rs), which the check does not depend on.
+        let hil = airloop_json(&[&["hil"], &common[..], &["--port", &pty, "--timeout", "120s"]].concat())?;
         let run = airloop_json(&[&["run"], &common[..]].concat())?;
         let get = |json: &str, k: &str| json_number(json, k).ok_or_else(|| format!("no '{k}' in {json}"));
         let (cycles, samples, bad) = (
