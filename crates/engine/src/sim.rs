@@ -201,6 +201,15 @@ impl Options {
                 num(t.h_max_s)
             )));
         }
+        if let Some(chosen) = &self.record_pressures
+            && self.trace_columns != TraceColumns::Indicators
+        {
+            return Err(SimError::Options(format!(
+                "record_pressures = {chosen:?}: a choice of nodes applies to an indicators record \
+                 (trace_columns = Indicators), not to {:?}, whose columns read every pressure",
+                self.trace_columns
+            )));
+        }
         self.limits.validate().map_err(SimError::Options)?;
         self.limits.check(self).map_err(SimError::Limit)
     }
@@ -803,20 +812,15 @@ impl<'a, C: Controller, S: Stepper> Run<'a, C, S> {
                 nodes: n,
             });
         }
-        if let Some(chosen) = &self.opts.record_pressures {
-            if self.opts.trace_columns != TraceColumns::Indicators {
-                return Err(SimError::Options(format!(
-                    "record_pressures = {chosen:?}: a choice of nodes applies to an indicators record \
-                     (trace_columns = Indicators), not to {:?}, whose columns read every pressure",
-                    self.opts.trace_columns
-                )));
-            }
-            if let Some(&i) = chosen.iter().find(|&&i| i >= n) {
-                return Err(SimError::Options(format!(
-                    "record_pressures = {chosen:?}: node {i} is not one of this network's {n} nodes (0 to {})",
-                    n.saturating_sub(1)
-                )));
-            }
+        // Which columns may take a choice is checked with the other options; which nodes
+        // exist, here, with the network.
+        if let Some(chosen) = &self.opts.record_pressures
+            && let Some(&i) = chosen.iter().find(|&&i| i >= n)
+        {
+            return Err(SimError::Options(format!(
+                "record_pressures = {chosen:?}: node {i} is not one of this network's {n} nodes (0 to {})",
+                n.saturating_sub(1)
+            )));
         }
         for (i, node) in self.net.nodes.iter().enumerate() {
             self.ybuf[i] = node.p0_abs_pa;
